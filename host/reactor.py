@@ -174,6 +174,16 @@ class Reactor:
         self.stats.jobs_started += 1
         return job
 
+    def call_from_thread(self, fn: Callable[..., Any], *args: Any, name: str | None = None) -> Job:
+        """Run fn(*args) on the loop, soon: safe from any thread (a web or MQTT server's).
+
+        An exception in fn stops the loop, as any handler's would."""
+        job = Job(name or getattr(fn, "__qualname__", "call"), lambda _r: fn(*args), None)
+        job.future = Future()
+        job.future.set_result(None)
+        self._deliver(job)
+        return job
+
     def _deliver(self, job: Job) -> None:  # a worker thread
         self._finished.append(job)
         self._wake()

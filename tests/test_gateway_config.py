@@ -78,8 +78,8 @@ def _config(tmp_path: Path, side: str, edit: str = "", extra: str = "") -> str:
         ("room", "camera = => camera = 0 #", "", 'devices.camera = 0: must be a string'),
         ("room", "", '\n[planing]\nradius = 0.3\n',
          "unknown section [planing] (options radius); allowed sections: [base_point], [bed], "
-         "[camera], [devices], [logging], [mission], [planning], [radio], [service_point.left], "
-         "[service_point.right]"),
+         "[camera], [devices], [foxglove], [logging], [mission], [mqtt], [planning], [radio], "
+         "[record], [service_point.left], [service_point.right], [web]"),
         ("room", 'level = "info" => level = "loud"', "",
          'logging.level = "loud": must be one of debug, error, info, warning'),
         ("room", "baud = 115200 => baud = 1200", "",

@@ -38,6 +38,8 @@ class Settings:
     def as_dict(self):
         out = {}
         for k, v in self.__dict__.items():
+            if isinstance(v, dict):
+                v = {n: e.as_dict() if isinstance(e, Settings) else e for n, e in v.items()}
             out[k] = v.as_dict() if isinstance(v, Settings) else v
         return out
 
@@ -215,6 +217,9 @@ MARKER_HELP = {
 def read_room(config):
     s = _read_common(config, "room", ROOM_DEVICES, ROBOT_DEVICES)
     s.install = _read_install(config)
+    from host.room import extras  # the room side only: never imported under MicroPython
+
+    s.extras = extras.read(config)
     return _read_room_sections(config, s)
 
 

@@ -48,7 +48,7 @@ from host.radio.paths import PathDelivered, PathFailed, PathSender
 from host.radio.serial_io import RadioSerial
 from host.radio.state_file import StateFile
 from host.reactor import NOW
-from host.room import install
+from host.room import extras, install
 from host.room.app import (
     BedClock,
     BedShape,
@@ -63,6 +63,7 @@ from host.room.app import (
 )
 from host.room.coordinator import Coordinator
 from host.room.service_point import ServicePoints
+from host.room.taps import TappedCore, Taps
 from host.statedir import StateError
 from host.vision.floorgrid import GridSpec
 from host.vision.perception import RoomPerception
@@ -158,6 +159,10 @@ class RoomGateway:
         self.core = RoomCore(ServicePoints.from_settings(s), co, self.bed_shape,
                              s.camera.fix_max_age_s, s.planning.revalidate_s,
                              s.planning.max_speed_mps, restored)  # fmt: skip
+        # the watchers ([web], [mqtt], [record], [foxglove]): they see the core's boundary
+        self.taps = Taps(extras.build(getattr(s, "extras", {}), self), self.log, self.clock)
+        if self.taps:
+            self.core = TappedCore(self.core, self.taps)
         # the bed board
         self.bed_clock = BedClock(s.bed.sample_rate_hz)
         self._bed_samples = 0
@@ -227,7 +232,10 @@ class RoomGateway:
                     self.reactor.run_in_thread(self.planner.run, o, on_done=self._planned,
                                                on_error=self._plan_failed,
                                                name="revalidate")  # fmt: skip
-                elif isinstance(o, Log) and self.log.isEnabledFor(o.level):
+                elif isinstance(o, Log):
+                    self.taps.call("decision", o, now)
+                    if not self.log.isEnabledFor(o.level):
+                        continue
                     # not logs.event(): a field may be called "name" (the bed event's)
                     self.log.log(o.level, o.event, extra={"event": o.event, "reason": o.reason,
                                                           "fields": o.fields})  # fmt: skip
@@ -240,6 +248,7 @@ class RoomGateway:
     def _planned(self, r: PlanResult) -> None:
         self.plan_jobs += 1
         self.plan_max_s = max(self.plan_max_s, r.took_s)
+        self.taps.call("plan", r, self.clock())
         self.core.plan_done(r, self.clock())
         self._flush()
 
@@ -256,6 +265,8 @@ class RoomGateway:
             if frame is not None:
                 self._frame_seq = frame.seq
                 self._perceiving = True
+                if self.taps.wants_frames:
+                    self.taps.call("frame", frame.t, frame.image)
                 self.reactor.run_in_thread(self._perceive, frame.image, frame.t,
                                            on_done=self._perceived, on_error=self._percept_failed,
                                            name="perception")  # fmt: skip
@@ -275,6 +286,7 @@ class RoomGateway:
         if isinstance(p.robot, RobotPose):
             robot = (p.robot.x, p.robot.y, p.robot.theta, p.robot.confidence)
         person = (p.person.x, p.person.y) if p.person is not None else None
+        self.taps.call("perceived", p.t, robot, p.blocked, person, self.clock())
         self.core.camera(p.t, robot, p.blocked, person, self.clock())
         self._flush()
 
@@ -297,6 +309,7 @@ class RoomGateway:
         self._bed_samples += 1
         kg = self.bed_cal.to_kg(np.asarray(f["loads"], float), 0.0)
         now = self.clock()
+        self.taps.call("bed_sample", t, kg, now)
         for bev in self.tracker.feed(t, kg):
             self.core.bed_event(bev, now)
         self._flush()
@@ -305,6 +318,7 @@ class RoomGateway:
     def _radio_events(self, events: list) -> None:
         now = self.clock()
         for ev in events:
+            self.taps.call("radio", ev, now)
             if self.paths.handle(ev, now):
                 continue
             if isinstance(ev, RadioMessage):
@@ -370,7 +384,8 @@ class RoomGateway:
         st.device("camera", s.devices.camera, self.camera.connected,
                   "STREAMING" if self.camera.connected else "DOWN",
                   self.camera.last_error)  # fmt: skip
-        for name, values in self.core.status(now).items():
+        sections = dict(self.core.status(now))
+        for name, values in sections.items():
             st.section(name, values)
         rs = self.ep.stats.as_dict()
         radio = {k: rs.get(k, 0) for k in ("accepted", "forged", "replayed", "stale_session",
@@ -378,6 +393,7 @@ class RoomGateway:
         radio["lost"] = self.ep.link.stats.rx_lost
         radio["peer"] = self.ep.dest64.hex() if self.peer_learnt else "not heard yet"
         st.section("radio", radio)
+        sections["radio"] = radio
         rx = self.reactor.stats
 
         def ms(s: float) -> float:
@@ -388,6 +404,10 @@ class RoomGateway:
                             "plan_jobs": self.plan_jobs, "plan_max_ms": ms(self.plan_max_s),
                             "perception_max_ms": ms(self.perceive_max_s),
                             "frame_to_fix_max_ms": ms(self.fix_latency_max_s)})  # fmt: skip
+        if self.taps:
+            sections["devices"] = {k: dict(v) for k, v in st.doc["devices"].items()}
+            sections["loop"] = dict(st.doc["sections"]["loop"])
+            self.taps.call("status", sections, now)
 
     # -- stopping ---------------------------------------------------------------------------------
     def _stop_base(self, reason: str) -> None:
@@ -410,6 +430,7 @@ class RoomGateway:
 
     def _close(self, reason: str) -> None:
         self.state.write_json(MISSION_FILE, self.core.mission_state())
+        self.taps.close()
         self.radio.close()
         self.camera.stop(timeout=2.0)
 
@@ -419,6 +440,7 @@ class RoomGateway:
         # 1 ms instead of 5 ms keeps a tick that makes a handful of them well inside budget.
         sys.setswitchinterval(SWITCH_INTERVAL_S)
         self.camera.start()
+        self.taps.call("start", self)
         self.core.start(self.clock())
         self._flush()
         return self.svc.run()
