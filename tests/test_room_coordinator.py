@@ -279,3 +279,35 @@ def test_any_sequence_keeps_the_safety_invariants(seq) -> None:
                 assert not out_of_bed, "never drives while the person is getting up"
         if was == FAULT and not isinstance(ev, Reset):
             assert c.state == FAULT and all(a.kind == "stop" for a in actions)
+
+
+# -- requests from outside the bed (the live view, MQTT) ------------------------------------------
+
+
+def test_a_call_sends_the_nightstand_and_home_brings_it_back_stopping_first():
+    from host.room.coordinator import Requested
+
+    c = Coordinator()
+    acts = c.send(Requested(1.0, "call", "web"))
+    assert [(a.kind, a.target) for a in acts] == [("go", "bedside")]
+    assert c.state == "TO_BEDSIDE" and c.reason == "web asked for it"
+    acts = c.send(Requested(2.0, "home", "mqtt user carer"))
+    assert [(a.kind, a.target) for a in acts] == [("stop", ""), ("go", "base")]
+    assert c.state == "TO_BASE"
+    assert c.refusal("home").startswith("already TO_BASE")
+    assert c.send(Requested(3.0, "home", "web")) == []
+
+
+def test_a_request_is_held_like_any_trip_and_refused_in_fault():
+    from host.room.coordinator import Requested
+
+    c = Coordinator(calm_s=5.0)
+    c.on_bed("out_of_bed", 0.0)
+    assert c.send(Requested(1.0, "call", "web")) == []
+    assert c.state == "STOPPED" and c.target == "bedside"  # the person is up: held
+    c.on_robot("fault", 2.0)
+    assert "FAULT" in c.refusal("call") and "reset" in c.refusal("call")
+    assert c.send(Requested(3.0, "home", "web")) == []
+    assert c.state == "FAULT"
+    with pytest.raises(CoordinatorError, match="unknown request 'dance'"):
+        c.send(Requested(4.0, "dance", "web"))

@@ -214,3 +214,18 @@ def test_the_bed_clock_goes_on_through_a_wrap_and_a_board_restart() -> None:
     t = clk.seconds(232_704)
     back = clk.seconds(0)  # the board restarted: its clock starts at 0 again
     assert back == pytest.approx(t + 0.1) and clk.seconds(100_000) == pytest.approx(t + 0.2)
+
+
+def test_a_request_plans_like_a_sit_up_and_says_what_became_of_it() -> None:
+    c = core()
+    c.start(0.0)
+    see(c, 0.1)
+    out = c.request("call", "web (127.0.0.1)", 0.2)
+    assert out.startswith("accepted: TO_BEDSIDE")
+    drained = c.drain()
+    assert len(kinds(drained, PlanGoal)) == 1
+    assert [o.fields["who"] for o in kinds(drained, Log) if o.event == "request"] == [
+        "web (127.0.0.1)"
+    ]
+    assert c.request("call", "web", 0.3).startswith("refused: already TO_BEDSIDE")
+    assert [o.event for o in kinds(c.drain(), Log)] == ["request_refused"]

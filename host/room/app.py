@@ -38,6 +38,7 @@ from host.room.coordinator import (
     Coordinator,
     CoordinatorError,
     DoorChanged,
+    Requested,
     RobotReport,
     Tick,
     bed_event,
@@ -336,6 +337,17 @@ class RoomCore:
             self._act(self.co.send(DoorChanged(now, ev == "DOOR_CLOSED", by_person)), now)
         elif ev == "BOARD_FAULT":
             self._act(self.co.send(RobotReport(now, "fault")), now)
+
+    def request(self, what: str, who: str, now: float) -> str:
+        """A person's request from a tap (call the nightstand, send it home); returns what
+        became of it, one line, for the one who asked."""
+        refused = self.co.refusal(what)
+        if refused:
+            self._log("request_refused", refused, logging.WARNING, what=what, who=who)
+            return "refused: " + refused
+        self._log("request", f"{who} asked for it", what=what, who=who)
+        self._act(self.co.send(Requested(now, what, who)), now)
+        return f"accepted: {self.co.state} ({self.co.reason})"
 
     def plan_done(self, r: PlanResult, now: float) -> None:
         self._plan_busy = False

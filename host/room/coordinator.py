@@ -133,6 +133,19 @@ class Tick:
     t: float
 
 
+REQUESTS = ("call", "home")  # call the nightstand to the bedside; send it home
+
+
+@dataclass(frozen=True)
+class Requested:
+    """A person asked from outside the bed (the live view, the care home's MQTT): `what` is one
+    of REQUESTS, `who` says who asked (for the log and the reason)."""
+
+    t: float
+    what: str
+    who: str
+
+
 @dataclass(frozen=True)
 class Reset:
     """A person has dealt with a fault."""
@@ -153,6 +166,7 @@ Event = (
     | DoorChanged
     | RobotReport
     | Tick
+    | Requested
     | Reset
 )
 
@@ -235,6 +249,8 @@ class Coordinator:
             return []
         if isinstance(event, Tick):
             return self._tick(event.t)
+        if isinstance(event, Requested):
+            return self._requested(event)
         if isinstance(event, Reset):
             self._holds.clear()
             self.target = ""
@@ -321,6 +337,35 @@ class Coordinator:
             return []
         stop = [Action("stop", reason="HOST")] if self.state in MOVING else []
         return stop + self._go(BASE, t, why)
+
+    def refusal(self, what: str) -> str:
+        """Why a request would change nothing now ("" when it would be carried out)."""
+        if what not in REQUESTS:
+            return f"unknown request {what!r} (known: {', '.join(REQUESTS)})"
+        if self.state == FAULT:
+            return "the robot is in FAULT: a person must look at it and reset it first"
+        going = BEDSIDE if what == "call" else BASE
+        there = (TO_BEDSIDE, AT_BEDSIDE) if what == "call" else (TO_BASE, AT_BASE)
+        if self.state in there or (self.state == STOPPED and self.target == going):
+            return f"already {self.state} ({self.reason or 'no reason given'})"
+        return ""
+
+    def _requested(self, e: Requested) -> list[Action]:
+        """A request goes through the same holds as a bed event: a person out of bed, a lost
+        pose or a blocked way still stop the base, whoever asked."""
+        if e.what not in REQUESTS:
+            raise CoordinatorError(self.refusal(e.what))
+        if self.refusal(e.what):
+            return []
+        self._tentative_since = None  # asked for: no longer a guess from an onset
+        why = f"{e.who} asked for it"
+        target = BEDSIDE if e.what == "call" else BASE
+        if self.state == STOPPED:
+            self.target = target  # held: it goes there when the hold clears
+            self.reason = why if not self._holds else self.reason
+            return self._tick(e.t)
+        stop = [Action("stop", reason="HOST")] if self.state in MOVING else []
+        return stop + self._go(target, e.t, why)
 
     def _robot(self, what: str, t: float) -> list[Action]:
         if what not in ROBOT_REPORTS:

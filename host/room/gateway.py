@@ -23,6 +23,7 @@ import logging
 import math
 import os
 import sys
+import threading
 import time
 from typing import Any
 
@@ -79,6 +80,7 @@ TICK_S = 0.05  # heartbeats, PERSON, the path sender and the mission's clocks
 CAMERA_POLL_S = 0.02
 STOP_FLUSH_S = 0.5  # at exit: how long the last STOP may wait for its ACK
 SWITCH_INTERVAL_S = 0.001
+REQUEST_TIMEOUT_S = 2.0  # a tap's request not taken by the loop in this time is dropped
 RADIO_STATE = "radio-room.json"
 PEER_FILE = "radio-peer.json"
 MISSION_FILE = "mission.json"
@@ -129,6 +131,7 @@ class RoomGateway:
         self.settings = s
         self.clock = clock
         self.state = self.svc.state
+        self._loop_thread = threading.get_ident()  # run() sets it again: the loop's own thread
         try:
             self._build(s, cam, bed_cal, baseline, model)
         except BaseException:
@@ -409,6 +412,35 @@ class RoomGateway:
             sections["loop"] = dict(st.doc["sections"]["loop"])
             self.taps.call("status", sections, now)
 
+    # -- requests from the taps (the live view, MQTT) --------------------------------------------
+    def request(self, what: str, who: str, timeout: float = REQUEST_TIMEOUT_S) -> str:
+        """Call the nightstand ("call") or send it home ("home"), from any thread; returns the
+        outcome in one line.  Carried out on the loop, and only if the loop takes it within
+        `timeout`: a request that would arrive late is dropped, never carried out later."""
+        if threading.get_ident() == self._loop_thread:
+            return self._request_now(what, who)
+        deadline = self.clock() + timeout
+        done = threading.Event()
+        box: list[str] = []
+
+        def on_loop() -> None:
+            if self.clock() > deadline:
+                logs.event(self.log, "request_late", level=logging.WARNING, what=what, who=who,
+                           reason="taken after its deadline: not carried out")  # fmt: skip
+            else:
+                box.append(self._request_now(what, who))
+            done.set()
+
+        self.reactor.call_from_thread(on_loop, name=f"request {what}")
+        if not done.wait(timeout) or not box:
+            return "not carried out: the gateway did not take it in time"
+        return box[0]
+
+    def _request_now(self, what: str, who: str) -> str:
+        out = self.core.request(what, who, self.clock())
+        self._flush()
+        return out
+
     # -- stopping ---------------------------------------------------------------------------------
     def _stop_base(self, reason: str) -> None:
         """The last word to the robot: STOP, written now, and given a moment for its ACK."""
@@ -439,6 +471,7 @@ class RoomGateway:
         # makes (a port write, a log line) waits up to the switch interval to get it back.
         # 1 ms instead of 5 ms keeps a tick that makes a handful of them well inside budget.
         sys.setswitchinterval(SWITCH_INTERVAL_S)
+        self._loop_thread = threading.get_ident()
         self.camera.start()
         self.taps.call("start", self)
         self.core.start(self.clock())
