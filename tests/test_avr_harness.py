@@ -305,11 +305,19 @@ def st_active(s):
 def test_lift_pwm_duty_from_the_pin(nightstand):
     h = nightstand.h
     assert nightstand.cmd(b"P\x40") == "P"
-    # OCR0A = 0 already gave 1/256 spikes; wait for a period at the new compare value
-    s = h.wait_until(lambda st: abs(st["lift"]["pwm_duty"] - 65 / 256) < 0.01, timeout=2)
+    # OCR0A = 0 already gave 1/256 spikes.  Connecting OC0A mid-period gives one partial period
+    # (a rise off the timer's BOTTOM), whose width/period may already look right: wait for a
+    # whole period at the new compare value, then hold the pin there for a while.
+    def steady(st: dict) -> bool:
+        return (abs(st["lift"]["pwm_duty"] - 65 / 256) < 0.01
+                and abs(st["lift"]["pwm"]["period_us"] - 1024) < 2)  # fmt: skip
+
+    s = h.wait_until(steady, timeout=2)
     assert st_active(s)
     assert s["lift"]["ocr0a"] == 64
-    assert abs(s["lift"]["pwm"]["period_us"] - 1024) < 2
+    for _ in range(5):
+        time.sleep(0.01)
+        assert steady(h.get())
 
 
 # ---- resets -----------------------------------------------------------------------------------
