@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "the robot gateway: init DIR --key FILE, check, status",
     ),
     "board": ("host.boards.cli", "a board on a serial port: info PORT (HELLO, STATS, faults)"),
+    "radio": ("host.radio.cli", "an XBee for a gateway: setup [PORT] --side room|robot"),
     "proto": ("protocol.cli", "inspect the protocol catalog, decode captured byte streams"),
     "bench": ("host.bench_cli", "benchmarks with a published contract (bench planner ...)"),
     "pose": ("host.pose.cli", "bed pose models: train and evaluate from load-cell recordings"),

@@ -29,6 +29,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=["python", "avr"], default="python",
                    help="boards emulated in Python, or the real firmware on simavr")  # fmt: skip
     p.add_argument("--devices-out", help="write the device map (TOML) here")
+    p.add_argument("--radios", choices=["ready", "factory"], default="ready",
+                   help="the XBees set up already, or out of the box for `nightstand radio "
+                   "setup` (transparent mode, 9600 baud)")  # fmt: skip
     p.add_argument("--dir", help="runtime directory for the pty links (default: a new temp dir)")
     return p
 
@@ -54,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
     try:
-        home = Home(args.scenario, args.faults, args.backend, args.dir).start()
+        home = Home(args.scenario, args.faults, args.backend, args.dir,
+                    radios=args.radios).start()  # fmt: skip
     except (scenarios.ScenarioError, FaultSpecError, HomeError) as e:
         print(f"nightstand sim: {e}", file=sys.stderr)
         return 2

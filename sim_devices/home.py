@@ -39,6 +39,11 @@ class HomeError(RuntimeError):
     """The home could not be brought up (the message says which device and why)."""
 
 
+# "ready": the radios as `nightstand radio setup` leaves them; "factory": out of the box
+# (transparent mode, 9600 baud, no network), for `nightstand radio setup` to set up.
+RADIO_STATES = ("ready", "factory")
+
+
 class Home:
     def __init__(
         self,
@@ -47,9 +52,13 @@ class Home:
         backend: str = "python",
         runtime_dir: str | None = None,
         camera_fps: float = 12.0,
+        radios: str = "ready",
     ) -> None:
         if backend not in ("python", "avr"):
             raise HomeError(f"backend must be python or avr, not {backend!r}")
+        if radios not in RADIO_STATES:
+            raise HomeError(f"radios must be {' or '.join(RADIO_STATES)}, not {radios!r}")
+        self.radios = radios
         self.scenario = scenarios.load(scenario)
         self.faults: dict[str, LinkFaults] = parse_faults(faults, SERIAL_DEVICES)
         self.backend = backend
@@ -96,6 +105,7 @@ class Home:
         radios = RadioPair(
             {ROOM: self.path("xbee_room"), ROBOT: self.path("xbee_robot")}, seed=seed,
             faults_room=self.faults["xbee_room"], faults_robot=self.faults["xbee_robot"],
+            factory=self.radios == "factory",
         ).start()  # fmt: skip
         self._add("radios", radios, radios.stop)
         bedsense = open_board(

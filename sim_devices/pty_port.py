@@ -6,6 +6,10 @@ infinitely fast, which would hide latency and buffering problems) and pass throu
 faults.  `disconnect()` removes the device as an unplugged cable does: the pty goes away (the
 host's reads fail) and a new one appears behind the same path when it comes back.
 
+With `strict_baud`, the rate the host set on its end (termios, which a pty shares between its
+two ends) must be the device's: bytes either way at another rate arrive as garbage (zeros,
+as a UART reads a wrong-rate wire: framing errors and breaks), counted in `baud_garbled`.
+
 Not thread-safe: one emulator thread owns a port.  Every wait is bounded by a timeout.  The
 LinkFaults object is shared, not copied: changing its fields at run time changes the faults.
 """
@@ -16,6 +20,7 @@ import errno
 import os
 import random
 import select
+import termios
 import time
 import tty
 from collections import deque
@@ -23,6 +28,9 @@ from collections import deque
 from .faults import ByteMangler, LinkFaults
 
 READ_CHUNK = 4096
+# termios speed codes -> bits per second (the rates a host may set)
+_SPEEDS = {getattr(termios, f"B{r}"): r for r in (1200, 2400, 4800, 9600, 19200, 38400, 57600,
+                                                  115200, 230400, 460800, 921600)}  # fmt: skip
 
 
 class PtyPort:
@@ -32,15 +40,18 @@ class PtyPort:
         baud: int = 115200,
         faults: LinkFaults | None = None,
         seed: int = 0,
+        strict_baud: bool = False,
     ) -> None:
         self.path = path
         self.baud = baud
+        self.strict_baud = strict_baud
+        self.baud_garbled = 0
         self.faults = faults or LinkFaults()
         rng = random.Random(seed)
         self._rx = ByteMangler(self.faults.rx, rng)
         self._tx = ByteMangler(self.faults.tx, rng)
         self._rx_delayed: deque[tuple[float, bytes]] = deque()
-        self._tx_queue: deque[tuple[float, bytes]] = deque()
+        self._tx_queue: deque[tuple[float, bytes, int]] = deque()  # due, bytes, sent at baud
         self._tx_free_at = 0.0  # when the emulated UART finishes sending what is queued
         self._master = -1
         self._slave = -1
@@ -102,6 +113,23 @@ class PtyPort:
     def fileno(self) -> int:
         return self._master
 
+    def host_baud(self) -> int | None:
+        """The rate the host set on its end of the pty (None: not a rate we know)."""
+        if not self.connected:
+            return None
+        try:
+            return _SPEEDS.get(termios.tcgetattr(self._master)[4])
+        except termios.error:
+            return None
+
+    def _at_rate(self, data: bytes, baud: int | None = None) -> bytes:
+        """What crosses the wire when both ends agree on the rate; zeros when they do not.
+        `baud`: the device's rate when it sent them (default: now)."""
+        if not self.strict_baud or not data or self.host_baud() == (baud or self.baud):
+            return data
+        self.baud_garbled += len(data)
+        return bytes(len(data))
+
     # -- I/O --------------------------------------------------------------------------------------
     def write(self, data: bytes) -> None:
         """Queue bytes from the device to the host (paced at the baud rate, with faults)."""
@@ -110,7 +138,7 @@ class PtyPort:
         now = time.monotonic()
         start = max(now, self._tx_free_at) + self._tx.delay_s()
         self._tx_free_at = start + len(data) * 10.0 / self.baud
-        self._tx_queue.append((self._tx_free_at, self._tx.apply(data)))
+        self._tx_queue.append((self._tx_free_at, self._tx.apply(data), self.baud))
         self.pump()
 
     def pump(self) -> None:
@@ -118,8 +146,8 @@ class PtyPort:
         now = time.monotonic()
         self._maybe_reconnect(now)
         while self.connected and self._tx_queue and self._tx_queue[0][0] <= now:
-            _, data = self._tx_queue.popleft()
-            self._write_now(data)
+            _, data, baud = self._tx_queue.popleft()
+            self._write_now(self._at_rate(data, baud))
 
     def _write_now(self, data: bytes) -> None:
         view = memoryview(data)
@@ -168,7 +196,7 @@ class PtyPort:
                 return b""
             raise
         self.bytes_in += len(data)
-        data = self._rx.apply(data)
+        data = self._rx.apply(self._at_rate(data))
         delay = self._rx.delay_s()
         if delay:
             self._rx_delayed.append((time.monotonic() + delay, data))
@@ -192,4 +220,5 @@ class PtyPort:
             "corrupted": self._rx.corrupted + self._tx.corrupted,
             "dropped": self._rx.dropped + self._tx.dropped,
             "overrun": self.overrun,
+            "baud_garbled": self.baud_garbled,
         }

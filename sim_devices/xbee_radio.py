@@ -11,7 +11,15 @@ What a host sees is what a ZigBee XBee 3 (or, with protocol="802.15.4", an XBee 
 
 - API frames through protocol.wire.xbee; AP=2 (escaped) by default, AP=1 selectable.  Writing
   AP switches the framing right after the AT response (which still goes out in the old mode),
-  as a real radio does.  AP=0 (transparent) and AP=4 (MicroPython) are refused (status 3).
+  as a real radio does.  AP=4 (MicroPython) is refused (status 3).
+- AP=0, transparent mode, as a radio comes out of the box (`factory=True`: AP=0, 9600 baud,
+  PAN 0, no name): bytes written are sent to DH:DL once RO character times pass without one
+  (or NP bytes are waiting), and what arrives is written out as it is.  GT of silence, "+++"
+  and GT of silence again enter command mode ("OK\r"): one `AT<cmd>[param]\r` per line
+  (or comma-separated, `ATAP2,WR,CN`), numbers in hex, answered "OK\r", the value, or
+  "ERROR\r"; changes apply on AC or CN, or when CT passes without a command.
+- The UART's rate is BD's: the pty is paced at it and, when `strict_baud`, bytes written or
+  read while the host's port is set to another rate arrive as garbage (zeros), as on a wire.
 - Bytes that do not form an intact frame (bad checksum, bad escape, ...) are dropped silently and
   counted, like a real radio; the radio keeps working.
 - 0x08 AT command applies at once (and applies queued values); 0x09 queues a write until AC or
@@ -79,6 +87,7 @@ NP_802 = X.NP_802
 RSSI = 0x28  # -40 dBm: the radios sit in the same room
 
 _BYTES = "bytes"  # a parameter holding text (NI)
+_SECRET = "secret"  # a parameter that is written but reads back empty (KY)
 
 
 @dataclass(frozen=True)
@@ -93,7 +102,12 @@ class Param:
 def _params(protocol: str) -> dict[str, Param]:
     ro = {"writable": False}
     p = {
-        "AP": Param(1, 1, 2),
+        "AP": Param(1, 0, 2),
+        "GT": Param(2, 2, 0x0CE4),
+        "CT": Param(2, 2, 0x1770),
+        "CC": Param(1, 0, 0xFF),
+        "RO": Param(1, 0, 0xFF),
+        "KY": Param(16, kind=_SECRET),  # the link key: written, never read back
         "SH": Param(4, **ro),
         "SL": Param(4, **ro),
         "NI": Param(20, kind=_BYTES),
@@ -168,11 +182,12 @@ class XBeeRadio:
         ap: int = 2,
         pan_id: int | None = None,
         retries: int = 3,
+        factory: bool = False,
     ) -> None:
         if protocol not in (ZIGBEE, IEEE802):
             raise ValueError(f"protocol {protocol!r}: expected {ZIGBEE!r} or {IEEE802!r}")
-        if ap not in (1, 2):
-            raise ValueError(f"AP={ap}: the emulator speaks API mode only (AP=1 or AP=2)")
+        if ap not in (0, 1, 2):
+            raise ValueError(f"AP={ap}: the emulator speaks AP=0 (transparent), 1 or 2")
         self.name = name
         self.protocol = protocol
         self.channel = channel
@@ -205,7 +220,15 @@ class XBeeRadio:
             "NO": 0,
             "MY": (0 if coordinator else addr16) if zb else addr16,
             "ID": pan_id,
+            "GT": X.GUARD_TIME_MS,
+            "CT": X.COMMAND_TIMEOUT_MS // 100,
+            "CC": X.COMMAND_CHAR,
+            "RO": 3,
+            "KY": b"",
         }
+        if factory:  # out of the box: transparent, 9600 baud, no network, no name
+            self.factory.update({"AP": 0, "BD": X.BAUD_RATES.index(X.FACTORY_BAUD), "ID": 0,
+                                 "CE": 0, "NI": b"", "MY": 0xFFFE if zb else 0})  # fmt: skip
         if zb:
             self.factory.update({"SC": 0x7FFF, "NH": 0x1E, "ZS": 0, "AO": 0, "CH": 0x14})
         else:
@@ -219,7 +242,10 @@ class XBeeRadio:
         self._old_decoders: list = []  # stats of decoders replaced by a reset
         self.powered = True
         self._out = bytearray()
+        self._tp = _Transparent()
         self.counters = {
+            "at_lines": 0,
+            "transparent_packets": 0,
             "api_frames": 0,
             "at_commands": 0,
             "tx_requests": 0,
@@ -238,8 +264,19 @@ class XBeeRadio:
     def escaped(self) -> bool:
         return self.values["AP"] == 2
 
+    @property
+    def transparent(self) -> bool:
+        return self.values["AP"] == 0
+
+    @property
+    def baud(self) -> int:
+        return X.BAUD_RATES[int(self.values["BD"])]
+
     def receive_serial(self, data: bytes, now: float) -> None:
         if not self.powered:
+            return
+        if self.transparent:
+            self._transparent_in(data, now)
             return
         for frame in self.decoder.feed(data):
             self.counters["api_frames"] += 1
@@ -250,8 +287,153 @@ class XBeeRadio:
         return out
 
     def _emit(self, frame_data: bytes) -> None:
-        if self.powered:
+        if self.powered and not self.transparent:  # AP=0 writes no API frames
             self._out += X.encode_frame(frame_data, escaped=self.escaped)
+
+    # -- transparent mode (AP=0) and its command mode ----------------------------------------------
+    def _guard_s(self) -> float:
+        return int(self.values["GT"]) / 1000.0
+
+    def _transparent_in(self, data: bytes, now: float) -> None:
+        tp = self._tp
+        for b in data:
+            if tp.command:
+                tp.command_until = now + int(self.values["CT"]) / 10.0
+                if b == 0x0D:
+                    line, tp.line = bytes(tp.line), bytearray()
+                    self._at_line(line.decode("latin-1"), now)
+                    if not self.transparent or not tp.command:
+                        tp.line = bytearray()
+                elif len(tp.line) < 128:
+                    tp.line.append(b)
+                continue
+            cc = int(self.values["CC"])
+            quiet = now - tp.last_rx >= self._guard_s()
+            soon = now - tp.plus_at < self._guard_s()
+            if b == cc and (tp.plus == 0 and quiet and not tp.data or 0 < tp.plus < 3 and soon):
+                tp.plus += 1
+                tp.plus_at = now
+            else:
+                if tp.plus:  # not a command sequence after all: those were data
+                    tp.data += bytes([cc]) * tp.plus
+                    tp.plus = 0
+                tp.data.append(b)
+            tp.last_rx = now
+
+    def poll(self, now: float) -> None:
+        """Time-driven parts of AP=0: the guard time after "+++", CT, the packetization gap."""
+        if not self.transparent or not self.powered:
+            return
+        tp = self._tp
+        if tp.command:
+            if now >= tp.command_until:
+                self._leave_command(now)
+            return
+        if tp.plus == 3 and now - tp.plus_at >= self._guard_s():
+            tp.plus = 0
+            tp.command = True
+            tp.command_until = now + int(self.values["CT"]) / 10.0
+            self._out += b"OK\r"
+            return
+        if tp.plus and now - tp.plus_at >= self._guard_s():  # "+" or "++" alone: data
+            tp.data += bytes([int(self.values["CC"])]) * tp.plus
+            tp.plus = 0
+        np_ = self.max_payload(broadcast=False)
+        gap = max(1, int(self.values["RO"])) * 10.0 / self.baud
+        while tp.data and (len(tp.data) >= np_ or now - tp.last_rx >= gap):
+            chunk, tp.data = bytes(tp.data[:np_]), tp.data[np_:]
+            self.counters["transparent_packets"] += 1
+            dh, dl = int(self.values["DH"]), int(self.values["DL"])
+            if self.protocol == IEEE802 and dh == 0 and dl == 0xFFFF:
+                dest64 = X.ADDR64_BROADCAST
+            else:
+                dest64 = ((dh << 32) | dl).to_bytes(8, "big")
+            self._tx(now, "tx_request" if self.protocol == ZIGBEE else "tx64", 0, chunk, 0,
+                     dest64, b"\xff\xfe")  # fmt: skip
+
+    def next_deadline(self) -> float | None:
+        if not self.transparent:
+            return None
+        tp = self._tp
+        if tp.command:
+            return tp.command_until
+        if tp.plus:
+            return tp.plus_at + self._guard_s()
+        if tp.data:
+            return tp.last_rx + max(1, int(self.values["RO"])) * 10.0 / self.baud
+        return None
+
+    def _leave_command(self, now: float) -> None:
+        self._tp.command = False
+        self._tp.last_rx = now
+        self._commit()
+
+    def _at_line(self, line: str, now: float) -> None:
+        """One command-mode line: `AT` then commands separated by commas."""
+        self.counters["at_lines"] += 1
+        line = line.strip()
+        if not line.upper().startswith("AT"):
+            self._out += b"ERROR\r"
+            return
+        for item in line[2:].split(","):
+            item = item.strip()
+            if not item:  # a bare "AT": the radio is there
+                self._out += b"OK\r"
+                continue
+            if not self._at_text(item[:2].upper(), item[2:].strip(), now):
+                break
+
+    def _at_text(self, cmd: str, arg: str, now: float) -> bool:
+        """One command in text form; False once command mode is left (CN) or on an error."""
+        self.counters["at_commands"] += 1
+        if cmd == "CN":
+            self._out += b"OK\r"
+            self._leave_command(now)
+            return False
+        if cmd in EXECUTE:
+            self._out += b"OK\r"
+            if cmd == "WR":  # stored with what is pending; applied only on AC / CN, as a radio
+                self.saved = {**self.values, **self.pending}
+            elif cmd == "AC":
+                self._commit()
+            elif cmd == "RE":
+                self.pending = dict(self.factory)
+            elif cmd == "FR":
+                self.reset(MS_WATCHDOG_RESET)
+                return False
+            return True
+        p = self.params.get(cmd)
+        if p is None:
+            self._out += b"ERROR\r"
+            return False
+        if not arg:
+            if p.kind == _SECRET:
+                self._out += b"\r"  # a key is never read back
+            elif p.kind == _BYTES:
+                self._out += bytes(self._get(cmd)) + b"\r"
+            else:
+                self._out += b"%X\r" % int(self._get(cmd))
+            return True
+        if p.kind in (_BYTES, _SECRET):
+            raw = arg.encode("latin-1")
+            if p.kind == _SECRET:
+                try:
+                    raw = bytes.fromhex(arg) if len(arg) % 2 == 0 else b"x" * 99
+                except ValueError:
+                    raw = b"x" * 99
+        else:
+            try:
+                v = int(arg, 16)
+            except ValueError:
+                self._out += b"ERROR\r"
+                return False
+            raw = v.to_bytes(max(1, (v.bit_length() + 7) // 8), "big")
+        if self._check(cmd, raw) != AT_OK:
+            self._out += b"ERROR\r"
+            return False
+        self.pending[cmd] = raw if p.kind in (_BYTES, _SECRET) else _int(raw)
+        self._out += b"OK\r"
+        return True
 
     def _handle(self, frame: X.Decoded, now: float) -> None:
         f = frame.fields
@@ -295,12 +477,14 @@ class XBeeRadio:
         elif cmd_u not in self.params:
             status = AT_INVALID_COMMAND
         elif not param:
-            data = self._encode(cmd_u, self._get(cmd_u))
+            p = self.params[cmd_u]
+            data = b"" if p.kind == _SECRET else self._encode(cmd_u, self._get(cmd_u))
         else:
             status = self._check(cmd_u, param)
             if status == AT_OK:
                 p = self.params[cmd_u]
-                self.pending[cmd_u] = bytes(param) if p.kind == _BYTES else _int(param)
+                raw = p.kind in (_BYTES, _SECRET)
+                self.pending[cmd_u] = bytes(param) if raw else _int(param)
         if frame_id:
             self._emit(X.at_response(frame_id, cmd, status, data))
         # Everything below happens after the response is on its way (AP switches here).
@@ -324,14 +508,19 @@ class XBeeRadio:
             return AT_INVALID_PARAMETER
         if p.kind == _BYTES:
             return AT_OK if len(param) <= p.size else AT_INVALID_PARAMETER
+        if p.kind == _SECRET:
+            return AT_OK if len(param) in (0, p.size) else AT_INVALID_PARAMETER
         if len(param) > p.size:
             return AT_INVALID_PARAMETER
         return AT_OK if p.lo <= _int(param) <= p.hi else AT_INVALID_PARAMETER
 
     def _commit(self) -> None:
+        was_transparent = self.transparent
         self.values.update(self.pending)
         self.pending.clear()
         self.decoder.escaped = self.escaped
+        if was_transparent != self.transparent:
+            self._tp = _Transparent()  # the other framing starts clean
         self._sync_node()
 
     def _sync_node(self) -> None:
@@ -365,6 +554,7 @@ class XBeeRadio:
         self.node.up = True
         self.pending.clear()
         self.values = dict(self.saved)
+        self._tp = _Transparent()
         self._old_decoders.append(self.decoder.stats)
         self.decoder = X.XBeeDecoder(escaped=self.escaped)
         self._sync_node()
@@ -403,6 +593,9 @@ class XBeeRadio:
             self._tx_status(ev)
             return
         self.counters["rx_frames"] += 1
+        if self.transparent:  # what arrives goes out as it is
+            self._out += ev.data
+            return
         if self.protocol == ZIGBEE:
             opts = (0x02 if ev.broadcast else 0) | (0x01 if ev.acked else 0)
             opts |= 0x40 if ev.from_end_device else 0
@@ -426,6 +619,19 @@ class XBeeRadio:
         d["serial_dropped_bytes"] = dropped
         d["serial_errors"] = errors
         return d
+
+
+class _Transparent:
+    """AP=0's serial-side state: data waiting to be sent, the "+++" seen, command mode."""
+
+    def __init__(self) -> None:
+        self.data = bytearray()
+        self.last_rx = -1e9  # long silent: a "+++" right at power-up counts
+        self.plus = 0
+        self.plus_at = 0.0
+        self.command = False
+        self.command_until = 0.0
+        self.line = bytearray()
 
 
 # -- the pair, with I/O ----------------------------------------------------------------------------
@@ -457,13 +663,16 @@ class RadioPair:
         retries: int = 3,
         baud: int = 115200,
         discovery_timeout_s: float = 0.25,
+        factory: bool = False,
+        strict_baud: bool = False,
     ) -> None:
         if isinstance(where, dict):
             self.paths = {ROOM: str(where[ROOM]), ROBOT: str(where[ROBOT])}
         else:
             self.paths = {n: os.path.join(os.fspath(where), n) for n in (ROOM, ROBOT)}
         self.seed = seed
-        self.baud = baud
+        self.baud = X.FACTORY_BAUD if factory else baud
+        self.strict_baud = strict_baud or factory
         self._faults = {ROOM: faults_room, ROBOT: faults_robot}
         self.channel = RfChannel(
             seed=seed,
@@ -484,6 +693,7 @@ class RadioPair:
                 protocol=protocol,
                 ap=ap,
                 retries=retries,
+                factory=factory,
             ),
             ROBOT: XBeeRadio(
                 ROBOT,
@@ -494,6 +704,7 @@ class RadioPair:
                 protocol=protocol,
                 ap=ap,
                 retries=retries,
+                factory=factory,
             ),
         }
         self.ports: dict[str, PtyPort] = {}
@@ -509,7 +720,9 @@ class RadioPair:
         if self._thread is not None:
             raise RuntimeError("RadioPair already started")
         for i, (name, path) in enumerate(self.paths.items()):
-            self.ports[name] = PtyPort(path, self.baud, self._faults[name], seed=self.seed * 2 + i)
+            self.ports[name] = PtyPort(path, self.radios[name].baud, self._faults[name],
+                                       seed=self.seed * 2 + i,
+                                       strict_baud=self.strict_baud)  # fmt: skip
             self._connects[name] = self.ports[name].connects
         self._wake_r, self._wake_w = os.pipe()
         os.set_blocking(self._wake_r, False)
@@ -623,9 +836,12 @@ class RadioPair:
             port.pump()
             self._track_power(name, port, self.radios[name])
         for name, port in self.ports.items():
+            radio = self.radios[name]
+            port.baud = radio.baud  # BD, as the host last set it
             data = port.read(0)
             if data:
-                self.radios[name].receive_serial(data, now)
+                radio.receive_serial(data, now)
+            radio.poll(now)
         for ev in self.channel.poll(time.monotonic()):
             self.radios[ev.dst if isinstance(ev, Delivery) else ev.src].on_channel_event(ev)
         for name, port in self.ports.items():
@@ -638,6 +854,10 @@ class RadioPair:
             deadline = min(deadline, nd)
         for port in self.ports.values():
             deadline = min(deadline, port.next_deadline())
+        for radio in self.radios.values():
+            rd = radio.next_deadline()
+            if rd is not None:
+                deadline = min(deadline, rd)
         fds = [p.fileno() for p in self.ports.values() if p.connected] + [self._wake_r]
         r, _, _ = select.select(fds, [], [], max(0.0, deadline - time.monotonic()))
         if self._wake_r in r:

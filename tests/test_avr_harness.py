@@ -305,6 +305,7 @@ def st_active(s):
 def test_lift_pwm_duty_from_the_pin(nightstand):
     h = nightstand.h
     assert nightstand.cmd(b"P\x40") == "P"
+
     # OCR0A = 0 already gave 1/256 spikes.  Connecting OC0A mid-period gives one partial period
     # (a rise off the timer's BOTTOM), whose width/period may already look right: wait for a
     # whole period at the new compare value, then hold the pin there for a while.

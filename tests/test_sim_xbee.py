@@ -218,7 +218,7 @@ def test_radio_at_statuses(radio):
     assert _at(radio, "ZZ")[0].fields["status"] == 2
     assert _at(radio, "SH", b"\x00\x00\x00\x01")[0].fields["status"] == 3  # read-only
     assert _at(radio, "NP", b"\x00\x10")[0].fields["status"] == 3
-    assert _at(radio, "AP", b"\x00")[0].fields["status"] == 3  # transparent mode: not emulated
+    assert _at(radio, "AP", b"\x04")[0].fields["status"] == 3  # MicroPython mode: not emulated
     for cmd in ("AC", "WR", "NR"):
         assert _at(radio, cmd)[0].fields["status"] == 0
     assert _at(radio, "NI", b"x" * 21)[0].fields["status"] == 3

@@ -93,6 +93,14 @@ NP_ZIGBEE = 84
 NP_ZIGBEE_ENCRYPTED = 66
 NP_BROADCAST_EXTRA = 8
 NP_802 = 100
+# BD, the UART's rate, by its code (0..10): what ATBD reads and writes.
+BAUD_RATES = (1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600)
+FACTORY_BAUD = 9600  # BD=3: a radio out of the box, in transparent mode (AP=0)
+# Transparent mode's way into command mode: GT of silence, CC three times, GT of silence; the
+# radio says "OK\r" and leaves command mode after CT of no command (or on ATCN).
+GUARD_TIME_MS = 1000  # GT's default
+COMMAND_CHAR = 0x2B  # CC's default, "+"
+COMMAND_TIMEOUT_MS = 10000  # CT's default (0x64, in units of 100 ms)
 # Delivery status codes the radios' TX status carries (ZigBee 0x8B; 0x89 uses 0..3 alike).
 DELIVERY_SUCCESS = 0x00
 DELIVERY_MAC_ACK_FAILURE = 0x01
