@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from bench import captures
+from bench import captures, results
 from protocol.wire import envelope, p2os, xbee
 from protocol.wire import messages as M
 from protocol.wire.frame import FrameDecoder, parse_body
@@ -92,9 +92,12 @@ WORST_DECODERS = {
 }
 
 
-def report_bytes(label: str, nbytes: int, secs: float, loop_secs: float) -> None:
+def report_bytes(label: str, nbytes: int, secs: float, loop_secs: float, key: str) -> None:
     """A worst-case stream has no frames: its figure is bytes/s against the line's bytes/s."""
     bps = nbytes / secs
+    base = {"line_rate_Bps": captures.LINE_RATE_BPS, "byte_loop_s": loop_secs, "secs": secs}
+    results.figure(f"protocol.{key}_kBps", bps / 1000, "kB/s", base, label)
+    results.figure(f"protocol.{key}_x_line", bps / captures.LINE_RATE_BPS, "x", base, label)
     print(
         f"{label:<44} {bps / 1000:>10,.0f} kB/s {'':>12} "
         f"{bps / captures.LINE_RATE_BPS:7.1f}x line rate ({captures.LINE_RATE_BPS / 1000:.1f} kB/s)"
@@ -113,10 +116,15 @@ def sip_decode(data: bytes) -> Callable[[], int]:
     return run
 
 
-def report(label: str, frames: int, nbytes: int, secs: float, loop_secs: float) -> None:
+def report(label: str, frames: int, nbytes: int, secs: float, loop_secs: float, key: str) -> None:
     fps = frames / secs
     mbs = nbytes / secs / 1e6
     line_fps = captures.LINE_RATE_BPS / (nbytes / frames)
+    base = {"line_rate_fps": line_fps, "byte_loop_s": loop_secs, "secs": secs}
+    results.figure(f"protocol.{key}_fps", fps, "frames/s", base, label)
+    results.figure(f"protocol.{key}_MBps", mbs, "MB/s", base, label)
+    results.figure(f"protocol.{key}_x_line", fps / line_fps, "x", base, label)
+    results.figure(f"protocol.{key}_x_loop", secs / loop_secs, "x", base, label)
     print(
         f"{label:<44} {fps:>10,.0f} frames/s {mbs:6.2f} MB/s  "
         f"{fps / line_fps:7.1f}x line rate ({line_fps:,.0f} frames/s)  "
@@ -127,6 +135,7 @@ def report(label: str, frames: int, nbytes: int, secs: float, loop_secs: float) 
 def micropython(
     kind: str, data: bytes, label: str = "MicroPython board LOAD_SAMPLE decode"
 ) -> None:
+    key = "mpy_" + kind.replace("-", "_")
     exe = Path(sys.executable).parent / "micropython"
     with tempfile.NamedTemporaryFile(suffix=".bin", delete=False) as f:
         f.write(data)
@@ -140,9 +149,9 @@ def micropython(
         os.unlink(f.name)
     frames, nbytes, secs, loop = int(out[0]), int(out[1]), float(out[2]), float(out[3])
     if kind == "board":
-        report(label, frames, nbytes, secs, loop)
+        report(label, frames, nbytes, secs, loop, key)
     else:
-        report_bytes(label, nbytes, secs, loop)
+        report_bytes(label, nbytes, secs, loop, key)
 
 
 def cli_decode(data: bytes) -> None:
@@ -162,7 +171,8 @@ def cli_decode(data: bytes) -> None:
         loop, _ = best_of(byte_loop(data), 3)
     finally:
         os.unlink(f.name)
-    report("`nightstand proto decode` (process, JSON out)", frames, len(data), secs, loop)
+    report("`nightstand proto decode` (process, JSON out)", frames, len(data), secs, loop,
+           "cli_decode")  # fmt: skip
 
 
 def protocol_bench() -> None:
@@ -172,15 +182,15 @@ def protocol_bench() -> None:
     print(f"# LOAD_SAMPLE frame on the wire: {len(board) // n} bytes")
     loop, _ = best_of(byte_loop(board))
     secs, frames = best_of(board_decode(board))
-    report("CPython board LOAD_SAMPLE decode", frames, len(board), secs, loop)
+    report("CPython board LOAD_SAMPLE decode", frames, len(board), secs, loop, "board")
     radio = captures.radio_poses(n)
     loop_r, _ = best_of(byte_loop(radio))
     secs, frames = best_of(radio_decode(radio))
-    report("CPython XBee AP=2 + verify + ROBOT_POSE", frames, len(radio), secs, loop_r)
+    report("CPython XBee AP=2 + verify + ROBOT_POSE", frames, len(radio), secs, loop_r, "radio")
     sip = captures.sips(n)
     loop_s, _ = best_of(byte_loop(sip))
     secs, frames = best_of(sip_decode(sip))
-    report("CPython P2OS SIP decode", frames, len(sip), secs, loop_s)
+    report("CPython P2OS SIP decode", frames, len(sip), secs, loop_s, "sip")
     micropython("board", board)
     cli_decode(board)
     print("# worst-case streams (resynchronisation: every few bytes a start that fails)")
@@ -188,7 +198,8 @@ def protocol_bench() -> None:
         data = captures.worst_case(kind)
         loop_w, _ = best_of(byte_loop(data))
         secs, _ = best_of(bind(data))
-        report_bytes(f"CPython {kind} worst case", len(data), secs, loop_w)
+        report_bytes(f"CPython {kind} worst case", len(data), secs, loop_w,
+                     "worst_" + kind.replace("-", "_"))  # fmt: skip
         micropython(kind, data, f"MicroPython {kind} worst case")
 
 
@@ -255,6 +266,10 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         print(f"\n## {name}")
         SECTIONS[name]()
+    path = results.save()
+    n = sum(len(f) for f in results.run_figures().values())
+    print(f"\n# {n} figures written to {path.relative_to(ROOT)} (`python -m bench.readme` puts "
+          "them in the README)")  # fmt: skip
     return 0
 
 
