@@ -62,6 +62,41 @@ def gcc() -> str:
     return found
 
 
+HOLD_OPS = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b, ">=": lambda a, b: a >= b,
+            ">": lambda a, b: a > b, "==": lambda a, b: a == b}  # fmt: skip
+
+
+@pytest.fixture
+def held(request: pytest.FixtureRequest):
+    """`held(name, value, op, bound, unit="")`: assert a figure against its bound, and keep it
+    for the run's summary ("what the tests held", printed at the end: `make soak` shows what its
+    long runs measured, not only that they passed)."""
+
+    def hold(name: str, value: float, op: str, bound: float, unit: str = "") -> float:
+        ok = HOLD_OPS[op](value, bound)
+        request.node.user_properties.append(("held", [name, float(value), op, float(bound),
+                                                      unit, ok]))  # fmt: skip
+        assert ok, f"{name}: {value:g} {unit} is not {op} {bound:g} {unit}"
+        return value
+
+    return hold
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus: int, config: pytest.Config) -> None:
+    rows = []
+    for outcome in ("passed", "failed"):
+        for rep in terminalreporter.stats.get(outcome, []):
+            for key, v in getattr(rep, "user_properties", ()):
+                if key == "held" and rep.when == "call":
+                    rows.append((rep.nodeid.split("::")[-1], *v))
+    if not rows:
+        return
+    terminalreporter.section("what the tests held")
+    for test, name, value, op, bound, unit, ok in rows:
+        mark = "ok " if ok else "NOT"
+        terminalreporter.write_line(f"{mark} {name}: {value:g} {unit} ({op} {bound:g})  [{test}]")
+
+
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     """In CI a skipped test is a failure: it means a tool is missing, and nothing was checked."""
     if not os.environ.get("CI"):

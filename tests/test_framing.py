@@ -247,9 +247,10 @@ def test_host_rejects_every_2_bit_error_of_every_message():
 
 
 @pytest.mark.slow
-def test_host_rejects_every_2_bit_error_of_every_vector():
+def test_host_rejects_every_2_bit_error_of_every_vector(held):
     checked, bad = _host_bit_errors([bytes.fromhex(v["wire"]) for v in VECTORS], 2)
     assert bad == [], bad[:5]
+    held("framing: 2-bit errors the host rejected, every vector", checked, ">", 0)
 
 
 def test_host_rejects_3_bit_errors_seeded_sample():
@@ -317,11 +318,11 @@ def test_firmware_rejects_3_bit_errors_seeded_sample(proof_exe):
 
 
 @pytest.mark.slow
-def test_firmware_rejects_every_3_bit_error_of_every_vector(proof_exe):
+def test_firmware_rejects_every_3_bit_error_of_every_vector(proof_exe, held):
     wires = [bytes.fromhex(v["wire"]) for v in VECTORS]
     checked, accepted = _firmware_bit_errors(proof_exe, wires, "3", "all")
     assert accepted == "", accepted
-    assert checked > 250_000_000
+    held("framing: 3-bit errors the firmware rejected, every vector", checked, ">", 250_000_000)
 
 
 def test_the_proof_can_fail():

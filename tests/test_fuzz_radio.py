@@ -197,8 +197,10 @@ def test_fuzz_endpoint_acts_only_on_its_peer_in_session():
 
 
 @pytest.mark.slow
-def test_fuzz_soak():
+def test_fuzz_soak(held):
     for kind, (make, gen, specials) in sorted(DECODERS.items()):
-        assert _stream_property(SLOW_S / 5, 21, make, gen, specials) > 1000, kind
-    assert _envelope_property(SLOW_S / 5, 22) > 1000
-    assert _endpoint_property(SLOW_S / 5, 23) > 5
+        held(f"fuzz: {kind} streams, every chunking the same frames",
+             _stream_property(SLOW_S / 5, 21, make, gen, specials), ">", 1000)  # fmt: skip
+    held("fuzz: signed envelopes, none forged through", _envelope_property(SLOW_S / 5, 22), ">",
+         1000)  # fmt: skip
+    held("fuzz: endpoint sessions", _endpoint_property(SLOW_S / 5, 23), ">", 5)

@@ -44,12 +44,22 @@ def _client(path: str, baud: int, hello: bytes, stop: threading.Event, counts: d
             time.sleep(0.2)
 
 
+SAMPLE_S = 10.0  # make test's bounded sample of the soak: two disconnects of every device
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(int(os.environ.get("NIGHTSTAND_SOAK_S", "600")) + 120)
-def test_soak_with_every_fault_on(tmp_path):
+def test_soak_with_every_fault_on(tmp_path, held):
+    _soak(tmp_path, held, float(os.environ.get("NIGHTSTAND_SOAK_S", "600")))
+
+
+def test_soak_sample_with_every_fault_on(tmp_path, held):
+    _soak(tmp_path, held, SAMPLE_S)
+
+
+def _soak(tmp_path, held, duration: float) -> None:
     from sim_devices.home import Home
 
-    duration = float(os.environ.get("NIGHTSTAND_SOAK_S", "600"))
     before = _fds()
     home = Home("paper", faults=_faults(duration), runtime_dir=str(tmp_path / "run")).start()
     stop = threading.Event()
@@ -70,16 +80,20 @@ def test_soak_with_every_fault_on(tmp_path):
     try:
         for t in threads:
             t.start()
-        deadline = time.monotonic() + duration
+        t0 = time.monotonic()
+        deadline = t0 + duration
         while time.monotonic() < deadline:
-            time.sleep(5)
+            time.sleep(min(5.0, max(0.0, deadline - time.monotonic())))
             assert home.failures() == {}, f"crashed: {home.failures()}"
     finally:
         stop.set()
         for t in threads:
             t.join(timeout=5)
         stats = home.stats()
+        ran = time.monotonic() - t0
         home.stop()
     assert all(counts.get(devices[n], 0) > 0 for n in talk), counts  # every device answered
-    assert stats["pioneer"]["port"]["connects"] >= 2  # the disconnects really happened
-    assert _fds() <= before + 2, f"file descriptors: {before} -> {_fds()}"
+    held("soak: seconds with every fault on, no device crashed", ran, ">=", duration, "s")
+    held("soak: pioneer port connects (disconnects seen)", stats["pioneer"]["port"]["connects"],
+         ">=", 2)  # fmt: skip
+    held("soak: file descriptors gained", _fds() - before, "<=", 2)
