@@ -370,16 +370,17 @@ def test_decoder_memory_is_bounded_without_delimiters():
 def test_decoder_time_is_linear_in_its_input(unit):
     """8x the input takes about 8x the time (bound 8x2.5 for noise), on worst-case streams."""
 
-    def run(n: int) -> float:
+    def once(n: int) -> float:
         data = unit * (n // len(unit))
-        best = float("inf")
-        for _ in range(3):
-            dec = FrameDecoder()
-            t0 = time.perf_counter()
-            for i in range(0, len(data), 64):
-                dec.feed(data[i : i + 64])
-            best = min(best, time.perf_counter() - t0)
-        return best
+        dec = FrameDecoder()
+        t0 = time.thread_time()
+        for i in range(0, len(data), 64):
+            dec.feed(data[i : i + 64])
+        return time.thread_time() - t0
 
-    small, big = run(8192), run(65536)
+    # This thread's CPU time, not the wall clock: on a loaded machine the longer run is the one
+    # preempted, which would look superlinear.  Interleaved, best of 7.
+    small = big = float("inf")
+    for _ in range(7):
+        small, big = min(small, once(8192)), min(big, once(65536))
     assert big < 8 * 2.5 * small + 0.01, (small, big)
