@@ -11,6 +11,7 @@ import tempfile
 import time
 from collections.abc import Callable
 
+from bench import results
 from host.radio.endpoint import CommandDone, RadioEndpoint, RadioMessage
 from host.radio.paths import PathDelivered, PathFailed, PathReceiver, PathSender
 from host.radio.serial_io import RadioSerial
@@ -102,6 +103,15 @@ def _fmt(xs: list[float]) -> str:
            f"{max(xs) * 1000:.0f})"  # fmt: skip
 
 
+def _keep(key: str, xs: list[float], base: list[float], label: str) -> None:
+    """The median in ms, next to the same run's STOP round trip."""
+    rtt = statistics.median(base) * 1000
+    results.figure(f"radio.{key}_ms", statistics.median(xs) * 1000, "ms",
+                   {"stop_rtt_ms": rtt}, label)  # fmt: skip
+    results.figure(f"radio.{key}_x_stop", statistics.median(xs) * 1000 / rtt, "x",
+                   {"stop_rtt_ms": rtt}, label)  # fmt: skip
+
+
 def main() -> None:
     fast = LatencyModel()
     with tempfile.TemporaryDirectory() as d:
@@ -111,6 +121,8 @@ def main() -> None:
             rtt = [_stop_rtt(s) for _ in range(RUNS)]
             clean = [_path(s)[0] for _ in range(RUNS)]
             print(f"{'STOP round trip (baseline)':<46} {_fmt(rtt)}")
+            results.figure("radio.stop_rtt_ms", statistics.median(rtt) * 1000, "ms")
+            _keep("path_clean", clean, rtt, "60-point path, no loss")
             print(f"{'60-point path, no loss':<46} {_fmt(clean)}  "
                   f"{statistics.median(clean) / statistics.median(rtt):5.1f}x a STOP")  # fmt: skip
             # Restarts: from a new endpoint (persisted state) to the first frame accepted.
@@ -130,6 +142,8 @@ def main() -> None:
                 t0 = time.monotonic()
                 lock_room.append(_stop_rtt(s))
             base = statistics.median(rtt)
+            _keep("robot_restart", lock_robot, rtt, "robot restart -> room frames accepted")
+            _keep("room_restart", lock_room, rtt, "room restart -> its first STOP acknowledged")
             print(f"{'robot restart -> room frames accepted again':<46} {_fmt(lock_robot)}  "
                   f"{statistics.median(lock_robot) / base:5.1f}x a STOP")  # fmt: skip
             print(f"{'room restart -> its first STOP acknowledged':<46} {_fmt(lock_room)}  "
@@ -148,6 +162,7 @@ def main() -> None:
                 rounds.append(r)
             pair.set_loss(0.0)
             print(f"{'STOP round trip, radio retries off (baseline)':<46} {_fmt(rtt)}")
+            _keep("path_lossy", lossy, rtt, "60-point path, 20 % loss, radio retries off")
             print(f"{'60-point path, 20 % loss, radio retries off':<46} {_fmt(lossy)}  "
                   f"{statistics.median(lossy) / statistics.median(rtt):5.1f}x a STOP, rounds "
                   f"{min(rounds)}..{max(rounds)}")  # fmt: skip

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import time
 
+from bench import results
 from host.reactor import NEVER, Reactor
 
 HEARTBEAT_S = 0.02
@@ -56,5 +57,9 @@ def main() -> None:
     for mode, (stall, late, n) in rows.items():
         print(f"  {mode:<7} worst stall {stall * 1000:7.2f} ms   heartbeat worst late "
               f"{late * 1000:7.2f} ms ({late / idle_late:6.1f}x idle)   {n} beats")  # fmt: skip
+    for mode, (stall, late, _n) in rows.items():
+        base = {"idle_heartbeat_late_ms": idle_late * 1000}
+        results.figure(f"reactor.{mode}_stall_ms", stall * 1000, "ms", base)
+        results.figure(f"reactor.{mode}_heartbeat_late_ms", late * 1000, "ms", base)
     w, i = rows["worker"], rows["inline"]
     print(f"  the job in a worker holds the loop {i[0] / max(w[0], 1e-6):.0f}x less than inline")

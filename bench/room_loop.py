@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bench import results
+
 BUDGET_MS = 50.0
 REVALIDATING_S = 10.0  # driving (as the room sees it) with the path re-checked all along
 QUIET = 'name = "quiet"\nseed = 3\nduration_s = 900\n[[person.timeline]]\nat = 0\ndo = "lie"\n'
@@ -84,6 +86,14 @@ def main() -> None:
     ]
     idle_stall = reactor_run("idle")[0] * 1000
     stall = loop["max_stall_ms"]
+    base = {"idle_stall_ms": idle_stall, "budget_ms": BUDGET_MS, "plan_max_ms": max(took)}
+    results.figure("room_loop.max_stall_ms", stall, "ms", base, "room gateway worst loop stall")
+    results.figure("room_loop.plan_max_ms", max(took), "ms", base, "the plans on the worker")
+    results.figure("room_loop.idle_stall_ms", idle_stall, "ms", base, "idle loop floor")
+    results.figure("room_loop.plan_jobs", loop["plan_jobs"], "", base)
+    results.figure("room_loop.heartbeat_gap_ms", _gaps(beats) * 1000, "ms", base)
+    results.figure("room_loop.frame_gap_ms", _gaps(frames) * 1000, "ms", base)
+    results.figure("room_loop.perception_max_ms", loop["perception_max_ms"], "ms", base)
     print(f"the room gateway on the emulated home: {loop['plan_jobs']} plan jobs (1 plan, "
           f"{len(took) - 2} replans, the rest re-validations of the path ahead) in "
           f"{t_end - t_plan:.1f} s; budget {BUDGET_MS:.0f} ms")  # fmt: skip

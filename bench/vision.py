@@ -23,6 +23,7 @@ from collections.abc import Callable, Iterator
 import cv2
 import numpy as np
 
+from bench import results
 from host.vision.background import Reference
 from host.vision.calibration import FloorCalibration, FloorMarkerSpec
 from host.vision.floorgrid import GridSpec
@@ -89,6 +90,12 @@ def main() -> None:
 
         full = per_frame_ms(cold, frames)
         name = "night" if night else "day  "
+        k = "night" if night else "day"
+        vb = {"cvtcolor_absdiff_ms": base, "plain_aruco_ms": aruco}
+        results.figure(f"vision.{k}_tracking_ms", tracked, "ms", vb, f"per frame, {k}, tracking")
+        results.figure(f"vision.{k}_cold_ms", full, "ms", vb, f"per frame, {k}, no pose before")
+        results.figure(f"vision.{k}_baseline_absdiff_ms", base, "ms", vb)
+        results.figure(f"vision.{k}_baseline_aruco_ms", aruco, "ms", vb)
         print(
             f"vision {name}: per frame {tracked:6.2f} ms tracking, {full:6.2f} ms cold "
             f"(whole-frame marker search); baseline cvtColor+absdiff {base:5.2f} ms "
@@ -100,6 +107,7 @@ def main() -> None:
         t0 = time.perf_counter()
         static_blocked(ref.full, calib, grid, markers)
         times.append(time.perf_counter() - t0)
+    results.figure("vision.static_map_ms", min(times) * 1000, "ms")
     print(f"vision static map (pyrMeanShiftFiltering at 320x240 + fill + warp): "
           f"{min(times) * 1000:.1f} ms, for the recorded reference and on change only")  # fmt: skip
     upkeep_report(room, calib, grid, ref, markers)
@@ -139,6 +147,9 @@ def upkeep_report(room: Room, calib: FloorCalibration, grid: GridSpec, ref: Refe
         t0 = time.perf_counter()
         static_blocked_half(p.reference.small, calib, grid, markers)
         alone.append((time.perf_counter() - t0) * 1000)
+    results.figure("vision.upkeep_steady_ms", steady, "ms")
+    results.figure("vision.upkeep_rebuild_worker_ms", p.rebuild.last_ms, "ms",
+                   {"alone_ms": min(alone)})  # fmt: skip
     print(
         f"vision upkeep (chair moved, learnt after {absorb:.0f} s): per frame {steady:.2f} ms "
         f"while it waits, {learnt:.2f} ms on the frame that learns {p.upkeep.absorbed_m2:.2f} m2; "
@@ -156,6 +167,11 @@ def parallax_report(calib: FloorCalibration, r: Renderer, calib_ms: float) -> No
     seen = r.to_px(pts, z)
     naive = np.hypot(*(calib.to_floor(seen) - pts).T)  # the top taken to be on the floor
     ours = np.hypot(*(calib.to_floor(seen, z) - pts).T)
+    results.figure("vision.top_off_naive_median_cm", float(np.median(naive)) * 100, "cm")
+    results.figure("vision.top_off_plane_max_cm", float(ours.max()) * 100, "cm",
+                   {"naive_median_cm": float(np.median(naive)) * 100})  # fmt: skip
+    results.figure("vision.focal_error_pct", abs(cam.intrinsics.f / truth.f - 1) * 100, "%")
+    results.figure("vision.height_error_pct", abs(cam.height / truth.height - 1) * 100, "%")
     print(
         f"vision calibration ({len(r.markers)} floor markers, 4 frames, {calib_ms:.0f} ms): "
         f"f {cam.intrinsics.f:.1f} px (true {truth.f:.0f}), camera {cam.height:.3f} m up (true "
