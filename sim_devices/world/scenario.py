@@ -25,7 +25,8 @@ nightstand, and obstacles that appear or move.  Seeded, so a run can be repeated
     after_robot_m = 0.4           # optional: once the robot has also driven 0.4 m
     [room]                        # optional: the default room otherwise (see room.py)
 
-Built-in scenarios live in sim_devices/scenarios/; `load("paper")` finds them by name.
+Built-in scenarios live in sim_devices/scenarios/; `load("paper")` finds them by name, and
+`load("random:N")` draws a seeded random night (randomize.py).
 """
 
 from __future__ import annotations
@@ -100,6 +101,16 @@ def available() -> list[str]:
 
 
 def load(name_or_path: str) -> Scenario:
+    """A built-in scenario by name, a .toml file, or `random:N` (sim_devices/world/randomize.py:
+    the demo's night in a room furnished at random, seeded, checked solvable)."""
+    from . import randomize
+
+    if randomize.is_random(name_or_path):
+        try:
+            return from_dict(randomize.scenario_dict(randomize.seed_of(name_or_path)),
+                             default_name=name_or_path)  # fmt: skip
+        except (randomize.RandomScenarioError, RoomError, TimelineError) as e:
+            raise ScenarioError(str(e)) from None
     path = Path(name_or_path)
     if not path.suffix:
         path = BUILTIN / f"{name_or_path}.toml"
