@@ -77,9 +77,9 @@ def _config(tmp_path: Path, side: str, edit: str = "", extra: str = "") -> str:
          'is bedsens = "/dev/serial/by-id/usb-Arduino_Uno_BEDSENSE-if00" a misspelling of it?'),
         ("room", "camera = => camera = 0 #", "", 'devices.camera = 0: must be a string'),
         ("room", "", '\n[planing]\nradius = 0.3\n',
-         "unknown section [planing] (options radius); allowed sections: [base_point], [bed], "
-         "[camera], [devices], [foxglove], [logging], [mission], [mqtt], [planning], [radio], "
-         "[record], [service_point.left], [service_point.right], [web]"),
+         "unknown section [planing] (options radius); allowed sections: [alerts], [base_point], "
+         "[bed], [camera], [devices], [foxglove], [logging], [mission], [mqtt], [planning], "
+         "[radio], [record], [service_point.left], [service_point.right], [web]"),
         ("room", 'level = "info" => level = "loud"', "",
          'logging.level = "loud": must be one of debug, error, info, warning'),
         ("room", "baud = 115200 => baud = 1200", "",

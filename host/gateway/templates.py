@@ -92,6 +92,39 @@ onset_confidence = 0.5     # ... when the bed is at least this sure
 confirm_s = 10.0           # an onset with no sit-up this long after: the robot is called back
 calm_s = 5.0               # back in bed and still this long before a held trip goes on
 replan_s = 2.0             # a blocked trip tries a new plan this often
+
+# The care home's alerts (logged, shown to the live view, published over MQTT); [mqtt] needs
+# this section.  Night hours are local time and may wrap past midnight.
+# [alerts]
+# night_start = "22:00"
+# night_end = "07:00"
+# out_of_bed_min = 20.0     # out of bed at night longer than this (1..600 min)
+# no_movement_min = 120.0   # in bed with no movement this long (5..1440 min) ...
+# movement_kg = 2.0         # ... where moving is a cell's load changing by this (0.2..50 kg)
+# stuck_s = 60.0            # a trip with no progress this long: stuck (5..3600 s) ...
+# progress_m = 0.10         # ... progress being the camera seeing the robot this much further
+
+# The care home's MQTT broker: Home Assistant discovery, state, alerts and (if allowed) commands.
+# [mqtt]
+# host = "broker.care.home"
+# room = "room-12"              # this room's id in topics and entity ids (a-z, 0-9, _, -)
+# name = "Room 12"              # what Home Assistant shows
+# port = 8883                   # default 1883, or 8883 with tls
+# username = "room-12"          # this gateway's broker user ...
+# password_file = "mqtt.pass"   # ... and its password on one line (mode 0600, like radio.key)
+# tls = true
+# ca_file = "ca.crt"            # the broker's CA (default: the system's)
+# cert_file = "room-12.crt"     # a client certificate, if the broker asks for one ...
+# key_file = "room-12.key"      # ... and its key
+# base_topic = "nightstand"     # state on nightstand/room-12/state, ...
+# discovery_prefix = "homeassistant"
+# keepalive_s = 30
+# reconnect_max_s = 30          # reconnect with a doubling wait up to this
+# Call the nightstand / send it home from Home Assistant's buttons: off unless set, and only
+# with username and password_file; the broker's ACL must let only the care home's users write
+# to nightstand/room-12/command/#.  A command older than this is never carried out:
+# commands = false
+# command_max_age_s = 3.0
 """
 
 ROBOT_TOML = """\

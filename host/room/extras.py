@@ -1,6 +1,7 @@
 """The room gateway's optional modules, each loaded by its config section (as Klipper loads its
 extras): `[web]` the live view, `[mqtt]` the care-home bridge, `[record]` the MCAP recorder,
-`[foxglove]` the live Foxglove server.
+`[foxglove]` the live Foxglove server, `[alerts]` the care home's alerts (told to every tap as
+decisions).
 
 A module named here has:
 - `read_settings(section) -> Settings`: every option it knows, range-checked (whatever it does
@@ -21,6 +22,7 @@ EXTRAS = {
     "mqtt": "host.room.mqtt",
     "record": "host.room.record",
     "foxglove": "host.room.foxglove",
+    "alerts": "host.room.alert_tap",
 }
 
 

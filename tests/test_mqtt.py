@@ -1,0 +1,441 @@
+"""The care home over MQTT (host/room/mqtt.py): a real Mosquitto on 127.0.0.1 with a password
+file and an ACL, and two real `nightstand room run` processes on two emulated homes publishing
+to it.
+
+The night, in order: a command left retained on the broker before the gateways start is never
+carried out; both rooms' discovery, availability and state reach the care home's subscriber; a
+client without credentials reads nothing and commands nothing, a wrong password is refused; the
+care home's command calls room A's nightstand (TO_BEDSIDE, a path at its robot) and room B does
+not move; the robot that never moves is reported stuck; it is sent home; the broker is stopped
+and started again: both gateways reconnect and publish discovery and state again, and no robot
+is sent anything while the broker is away; a clean stop says `offline`, a killed gateway's last
+will says it too.
+"""
+
+from __future__ import annotations
+
+import getpass
+import json
+import os
+import shutil
+import socket
+import subprocess
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import paho.mqtt.client as paho
+import pytest
+
+from bench.room_rig import Gateway, RobotRadio, make_config
+from host.config import ConfigError, loads
+from host.radio.telemetry import FLAG_ARRIVED
+from host.room.alerts import ALERTS
+from host.room.mqtt import command_refusal, discovery, read_settings
+
+INSTALL = "apt-get install mosquitto"
+QUIET = 'name = "quiet"\nseed = 3\nduration_s = 900\n[[person.timeline]]\nat = 0\ndo = "lie"\n'
+USERS = {"room-a": "pw-a-1234", "room-b": "pw-b-5678", "carer": "pw-carer-9"}
+ACL = """\
+# anonymous clients: nothing at all (no line before the first user)
+user room-a
+topic readwrite nightstand/a/#
+topic write homeassistant/+/nightstand_a/+/config
+user room-b
+topic readwrite nightstand/b/#
+topic write homeassistant/+/nightstand_b/+/config
+user carer
+topic read nightstand/#
+topic read homeassistant/#
+topic write nightstand/+/command/+
+"""
+# a room's discovery: 6 binary sensors, 4 sensors, the alerts' event entity, 2 buttons
+DISCOVERY = 13
+
+
+def tool(name: str) -> str:
+    found = shutil.which(name) or next(
+        (p for p in (f"/usr/sbin/{name}", f"/usr/bin/{name}") if os.access(p, os.X_OK)), None
+    )
+    if not found:
+        pytest.fail(f"{name} not found: the MQTT tests need Debian's broker: {INSTALL}")
+    return found
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Broker:
+    """Mosquitto on 127.0.0.1:port: a password file made by mosquitto_passwd, the ACL above, no
+    persistence (a restart forgets every retained message: what comes back was published
+    again)."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.port = free_port()
+        pw = folder / "passwd"
+        for i, (user, password) in enumerate(USERS.items()):
+            args = [tool("mosquitto_passwd"), "-b"] + (["-c"] if i == 0 else [])
+            subprocess.run(args + [str(pw), user, password], check=True, timeout=20,
+                           capture_output=True)  # fmt: skip
+        (folder / "acl").write_text(ACL)
+        self.conf = folder / "mosquitto.conf"
+        self.conf.write_text(
+            f"listener {self.port} 127.0.0.1\nallow_anonymous true\npassword_file {pw}\n"
+            f"acl_file {folder / 'acl'}\npersistence false\nuser {getpass.getuser()}\n"
+            "log_type error\nlog_type warning\nlog_type notice\n"
+        )
+        self.proc: subprocess.Popen | None = None
+        self.runs = 0
+
+    def start(self) -> None:
+        self.runs += 1
+        self._log = open(self.folder / f"mosquitto-{self.runs}.log", "w")
+        self.proc = subprocess.Popen([tool("mosquitto"), "-c", str(self.conf)],
+                                     stdout=self._log, stderr=subprocess.STDOUT)  # fmt: skip
+        end = time.monotonic() + 10
+        while time.monotonic() < end:
+            if self.proc.poll() is not None:
+                raise AssertionError(f"mosquitto exited: {self.log_text()}")
+            try:
+                socket.create_connection(("127.0.0.1", self.port), 0.2).close()
+                return
+            except OSError:
+                time.sleep(0.05)
+        raise AssertionError(f"mosquitto did not listen on {self.port}: {self.log_text()}")
+
+    def log_text(self) -> str:
+        return (self.folder / f"mosquitto-{self.runs}.log").read_text()[-2000:]
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            self.proc.wait(10)
+        self.proc = None
+        if getattr(self, "_log", None):
+            self._log.close()
+
+
+class Client:
+    """A paho client that records what it receives: (topic, payload, retained, monotonic)."""
+
+    def __init__(self, port: int, user: str | None = None, password: str | None = None) -> None:
+        self.msgs: list[tuple[str, str, bool, float]] = []
+        self.lock = threading.Lock()
+        self.connack: Any = None
+        self.c = paho.Client(paho.CallbackAPIVersion.VERSION2, protocol=paho.MQTTv311)
+        if user is not None:
+            self.c.username_pw_set(user, password)
+        self.c.on_connect = self._on_connect
+        self.c.on_message = self._on_message
+        self.subs: list[str] = []
+        self.c.connect("127.0.0.1", port, keepalive=30)
+        self.c.loop_start()
+
+    def _on_connect(self, c, userdata, flags, reason, props) -> None:
+        self.connack = reason
+        if not reason.is_failure:
+            for t in self.subs:
+                c.subscribe(t, 1)
+
+    def _on_message(self, c, userdata, msg) -> None:
+        with self.lock:
+            self.msgs.append((msg.topic, msg.payload.decode(), bool(msg.retain), time.monotonic()))
+
+    def subscribe(self, topic: str) -> None:
+        self.subs.append(topic)
+        self.c.subscribe(topic, 1)
+
+    def publish(self, topic: str, payload: str, retain: bool = False) -> None:
+        self.c.publish(topic, payload, qos=1, retain=retain).wait_for_publish(5)
+
+    def got(self, prefix: str = "", since: float = 0.0) -> list[tuple[str, str, bool, float]]:
+        with self.lock:
+            return [m for m in self.msgs if m[0].startswith(prefix) and m[3] >= since]
+
+    def last(self, topic: str) -> Any:
+        m = [p for t, p, _, _ in self.got(topic) if t == topic]
+        return json.loads(m[-1]) if m and m[-1].startswith("{") else (m[-1] if m else None)
+
+    def close(self) -> None:
+        self.c.disconnect()
+        self.c.loop_stop()
+
+
+RUNNING: list[Gateway] = []  # the gateways expected to be running (a crash fails at once)
+
+
+def pump(robots: list[RobotRadio], cond, timeout: float, what: str) -> float:
+    """Play both robots' radios until cond() holds."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        for r in robots:
+            r.step()
+        for g in RUNNING:
+            if g.proc.poll() is not None:
+                raise AssertionError(f"{g.cfg} exited: {g.log_path.read_text()[-1500:]}")
+        if cond():
+            return time.monotonic()
+        time.sleep(0.005)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def mqtt_section(room: str, port: int, folder: Path, commands: bool, stuck_s: float) -> str:
+    pw = folder / "mqtt.pass"
+    pw.write_text(USERS[f"room-{room}"] + "\n")
+    os.chmod(pw, 0o600)
+    return (f'\n[alerts]\nstuck_s = {stuck_s}\n\n[mqtt]\nhost = "127.0.0.1"\nport = {port}\n'
+            f'room = "{room}"\nname = "Room {room.upper()}"\nusername = "room-{room}"\n'
+            f'password_file = "mqtt.pass"\ncommands = {str(commands).lower()}\n'
+            "reconnect_max_s = 2\nkeepalive_s = 10\n")  # fmt: skip
+
+
+def test_two_rooms_one_broker(tmp_path: Path) -> None:
+    from sim_devices.home import Home
+
+    t0 = time.monotonic()
+    broker = Broker(tmp_path)
+    broker.start()
+    scen = tmp_path / "quiet.toml"
+    scen.write_text(QUIET)
+    clients: list[Client] = []
+    gws: list[Gateway] = []
+    robots: list[RobotRadio] = []
+    with Home(str(scen)) as home_a, Home(str(scen)) as home_b:
+        try:
+            # -- left on the broker before any gateway ran: a retained "call" for room A
+            carer = Client(broker.port, "carer", USERS["carer"])
+            clients.append(carer)
+            carer.publish("nightstand/a/command/call", "PRESS", retain=True)
+            carer.subscribe("nightstand/#")
+            carer.subscribe("homeassistant/#")
+            # room A may be commanded (and is soon stuck); room B publishes only
+            for room, home, commands, stuck in (("a", home_a, True, 5.0),
+                                                ("b", home_b, False, 60.0)):  # fmt: skip
+                folder = tmp_path / f"room-{room}"
+                folder.mkdir()
+                extra = mqtt_section(room, broker.port, folder, commands, stuck)
+                gws.append(Gateway(make_config(home, folder, extra)))  # A starts as B is made
+            gw_a, gw_b = gws
+            RUNNING[:] = gws
+            robot_a = RobotRadio(home_a, tmp_path / "room-a" / "radio.key")
+            robot_b = RobotRadio(home_b, tmp_path / "room-b" / "radio.key")
+            robots += [robot_a, robot_b]
+
+            # -- both rooms' discovery, availability and state at the care home
+            def configs(node: str) -> dict[str, str]:
+                return {t: p for t, p, _, _ in carer.got("homeassistant/") if f"/{node}/" in t}
+
+            def ready() -> bool:
+                return all(len(configs(f"nightstand_{r}")) >= DISCOVERY
+                           and carer.last(f"nightstand/{r}/availability") == "online"
+                           and isinstance(carer.last(f"nightstand/{r}/state"), dict)
+                           for r in "ab")  # fmt: skip
+
+            pump(robots, ready, 40, "both rooms' discovery, availability and state")
+            t_up = time.monotonic()
+            for r in "ab":
+                cfg = configs(f"nightstand_{r}")
+                state = json.loads(cfg[f"homeassistant/binary_sensor/nightstand_{r}/in_bed/config"])
+                assert state["state_topic"] == f"nightstand/{r}/state"
+                assert state["availability_topic"] == f"nightstand/{r}/availability"
+                assert state["device"]["identifiers"] == [f"nightstand_{r}"]
+                for a in ALERTS:
+                    assert f"homeassistant/binary_sensor/nightstand_{r}/{a}/config" in cfg
+                for obj in ("bed_pose", "mission", "robot_link", "board_faults"):
+                    assert f"homeassistant/sensor/nightstand_{r}/{obj}/config" in cfg
+                doc = carer.last(f"nightstand/{r}/state")
+                assert doc["mission"] == "AT_BASE" and set(doc["alerts"]) == set(ALERTS)
+            button = json.loads(
+                configs("nightstand_a")["homeassistant/button/nightstand_a/call/config"]
+            )
+            assert button["command_topic"] == "nightstand/a/command/call"
+            # room B allows no commands: its buttons' configs are empty (which removes them)
+            assert configs("nightstand_b")["homeassistant/button/nightstand_b/call/config"] == ""
+            # the retained command was seen by room A's gateway and not carried out
+            pump(robots, lambda: gw_a.events("mqtt_command"), 10, "the retained command's fate")
+            (ret,) = gw_a.events("mqtt_command")
+            assert ret["retained"] and ret["reason"].startswith("not carried out: a retained")
+            carer.publish("nightstand/a/command/call", "", retain=True)  # clear it off the broker
+            print(f"\nbroker + 2 homes + 2 gateways up, both rooms discovered: {t_up - t0:.1f} s")
+
+            # -- no credentials: nothing to read, nothing to command; a wrong password: refused
+            anon = Client(broker.port)
+            clients.append(anon)
+            anon.subscribe("#")
+            pump(robots, lambda: anon.connack is not None, 5, "the anonymous CONNACK")
+            assert not anon.connack.is_failure  # connected: it is the ACL that keeps it out
+            anon.publish("nightstand/a/command/call", "PRESS")
+            anon.publish("nightstand/b/command/call", "PRESS")
+            wrong = Client(broker.port, "carer", "not-the-password")
+            clients.append(wrong)
+            pump(robots, lambda: wrong.connack is not None, 5, "the wrong password's CONNACK")
+            assert wrong.connack.is_failure, wrong.connack
+            t_anon = time.monotonic()
+            pump(robots, lambda: time.monotonic() > t_anon + 1.5, 3, "a moment")
+            assert anon.got() == [], anon.got()[:3]  # not one retained config, state or event
+            for gw in gws:
+                assert len(gw.events("mqtt_command")) == (1 if gw is gw_a else 0)
+                assert not gw.events("request")
+            assert not robot_a.paths_since(0) and not robot_b.paths_since(0)
+
+            # -- the care home calls room A's nightstand: TO_BEDSIDE, a path at robot A
+            t_call = time.monotonic()
+            carer.publish("nightstand/a/command/call", "PRESS")
+            pump(robots, lambda: robot_a.paths_since(t_call), 20, "a path at robot A")
+            pump(robots, lambda: (carer.last("nightstand/a/state") or {}).get("mission")
+                 == "TO_BEDSIDE", 5, "TO_BEDSIDE on MQTT")  # fmt: skip
+            res = carer.last("nightstand/a/result")
+            assert res["command"] == "call" and res["accepted"], res
+            (req,) = gw_a.events("request")
+            assert req["who"] == "the care home (MQTT)" and req["what"] == "call"
+            print(
+                f"MQTT call -> path at robot A: {robot_a.paths_since(t_call)[0][0] - t_call:.2f} s"
+            )
+
+            # -- robot A never moves (no robot gateway drives it): stuck, as an MQTT event
+            def stuck_event() -> dict | None:
+                ev = [json.loads(p) for t, p, _, _ in carer.got("nightstand/a/event")]
+                return next((e for e in ev if e["event_type"] == "robot_stuck"), None)
+
+            pump(robots, stuck_event, 20, "room A's robot_stuck alert on MQTT")
+            assert "TO_BEDSIDE with no progress" in stuck_event()["reason"]
+            pump(robots, lambda: carer.last("nightstand/a/state")["alerts"]["robot_stuck"],
+                 3, "robot_stuck in room A's state")  # fmt: skip
+            assert any(e.get("alert") == "robot_stuck" for e in gw_a.events("alert"))
+
+            # -- sent home, and arrived: AT_BASE (the robot says so for the path it was sent)
+            t_home = time.monotonic()
+            carer.publish("nightstand/a/command/home", "PRESS")
+            pump(robots, lambda: robot_a.paths_since(t_home), 20, "the path home at robot A")
+            robot_a.flags = FLAG_ARRIVED
+            pump(robots, lambda: (carer.last("nightstand/a/state") or {}).get("mission")
+                 == "AT_BASE", 10, "AT_BASE on MQTT")  # fmt: skip
+            robot_a.flags = 0
+            assert not carer.last("nightstand/a/state")["alerts"]["robot_stuck"]
+            assert (
+                not robot_b.paths_since(0)
+                and carer.last("nightstand/b/state")["mission"] == "AT_BASE"
+            )
+
+            # -- the broker away and back: reconnect, republish, and nobody moves meanwhile
+            t_down = time.monotonic()
+            for c in clients:
+                c.close()
+            clients.clear()
+            broker.stop()
+            pump(robots, lambda: all(g.events("mqtt_disconnected") for g in gws), 15,
+                 "both gateways to see the broker gone")  # fmt: skip
+            t_gone = time.monotonic()
+            pump(robots, lambda: time.monotonic() > t_gone + 1.5, 5, "the broker away")
+            broker.start()
+            t_back = time.monotonic()
+            carer = Client(broker.port, "carer", USERS["carer"])
+            clients.append(carer)
+            carer.subscribe("nightstand/#")
+            carer.subscribe("homeassistant/#")
+            pump(robots, ready, 20, "discovery and state published again")
+            t_again = time.monotonic()
+            for g in gws:
+                again = g.events("mqtt_connected")
+                assert len(again) == 2 and again[-1]["reason"].startswith("reconnected"), again
+            assert not robot_a.paths_since(t_down) and not robot_b.paths_since(t_down)
+            for gw in gws:
+                assert len(gw.events("request")) == (2 if gw is gw_a else 0)
+            assert carer.last("nightstand/a/state")["mission"] == "AT_BASE"
+            print(f"broker restarted -> both rooms republished: {t_again - t_back:.1f} s")
+
+            # -- a clean stop says offline; a killed gateway's last will says it too
+            t_end = time.monotonic()
+            RUNNING.clear()
+            gw_a.proc.terminate()
+            gw_b.proc.kill()
+            pump(robots, lambda: all(carer.last(f"nightstand/{r}/availability") == "offline"
+                                     for r in "ab"), 15, "both rooms offline")  # fmt: skip
+            assert gw_a.proc.wait(10) == 0
+            assert not robot_a.paths_since(t_end)
+            print(f"MQTT test: {time.monotonic() - t0:.1f} s in all")
+        finally:
+            RUNNING.clear()
+            for c in clients:
+                c.close()
+            for g in gws:
+                g.stop()
+            for r in robots:
+                r.close()
+            broker.stop()
+
+
+# -- the pure parts ------------------------------------------------------------------------------
+def test_command_refusal_never_late_never_replayed() -> None:
+    ok = dict(what="call", payload=b"PRESS", retained=False, epoch=3, epoch_now=3,
+              connected=True, waited_s=0.1, max_age_s=3.0, wall_now=1_000_000.0)  # fmt: skip
+    assert command_refusal(**ok) == ""
+    assert command_refusal(**{**ok, "payload": b'{"at": 999999.0}'}) == ""
+    cases = {
+        "retained": {"retained": True},
+        "the connection it came on has gone": {"epoch": 2},
+        "the connection": {"connected": False},
+        "waited 3.5 s": {"waited_s": 3.5},
+        "unknown command 'dance'": {"what": "dance"},
+        "sent 10.0 s ago": {"payload": b'{"at": 999990.0}'},
+        "in the future": {"payload": b'{"at": 1000010.0}'},
+        "payload must be PRESS": {"payload": b"press please"},
+    }
+    for want, change in cases.items():
+        assert want in command_refusal(**{**ok, **change}), (want, change)
+
+
+def _mqtt(tmp_path: Path, body: str, alerts: bool = True):
+    text = ("[alerts]\n" if alerts else "") + "[mqtt]\n" + body
+    cfg = loads(text, str(tmp_path / "room.toml"), str(tmp_path))
+    return read_settings(cfg.section("mqtt"))
+
+
+def test_settings_name_what_is_wrong(tmp_path: Path) -> None:
+    pw = tmp_path / "mqtt.pass"
+    pw.write_text("s3cret\n")
+    os.chmod(pw, 0o600)
+    base = 'host = "broker"\nroom = "r1"\nusername = "r1"\npassword_file = "mqtt.pass"\n'
+    s = _mqtt(tmp_path, base + "commands = true\n")
+    assert (s.password, s.port, s.commands, s.tls) == ("s3cret", 1883, True, False)
+    assert s.topic("state") == "nightstand/r1/state"
+    assert _mqtt(tmp_path, base + "tls = true\n").port == 8883
+    os.chmod(pw, 0o644)
+    with pytest.raises(ConfigError, match=r"can be read by other users.*chmod 600"):
+        _mqtt(tmp_path, base)
+    os.chmod(pw, 0o600)
+    bad = {
+        'host = "broker"\nroom = "R 1"\n': r"mqtt\.room = \"R 1\": must be 1 to 32",
+        'host = "broker"\nroom = "r1"\ncommands = true\n': r"commands = true: needs the broker",
+        'host = "broker"\nroom = "r1"\nusername = "r1"\n': r"needs password_file",
+        'host = "broker"\nroom = "r1"\nca_file = "mqtt.pass"\n': r"only used with tls = true",
+        'host = "broker"\nroom = "r1"\nbase_topic = "a/#"\n': r"no wildcard",
+        'host = "broker"\nroom = "r1"\nport = 0\n': r"mqtt\.port = 0: must be at least 1",
+    }
+    for body, want in bad.items():
+        with pytest.raises(ConfigError, match=want):
+            _mqtt(tmp_path, body)
+    with pytest.raises(ConfigError, match=r"add an \[alerts\] section"):
+        _mqtt(tmp_path, 'host = "broker"\nroom = "r1"\n', alerts=False)
+    with pytest.raises(ConfigError, match=r"password file .*missing\.pass not found"):
+        _mqtt(tmp_path, 'host = "b"\nroom = "r1"\nusername = "u"\npassword_file = "missing.pass"\n')
+
+
+def test_discovery_removes_the_buttons_when_commands_are_off(tmp_path: Path) -> None:
+    s = _mqtt(Path(tempfile.mkdtemp(dir=tmp_path)), 'host = "b"\nroom = "r1"\n')
+    d = discovery(s, "1.0")
+    assert len(d) == DISCOVERY
+    assert d["homeassistant/button/nightstand_r1/call/config"] == ""  # "" deletes the entity
+    sensor = json.loads(d["homeassistant/binary_sensor/nightstand_r1/out_of_bed_night/config"])
+    assert (
+        sensor["device_class"] == "problem"
+        and "alerts.out_of_bed_night" in sensor["value_template"]
+    )
+    event = json.loads(d["homeassistant/event/nightstand_r1/alerts/config"])
+    assert set(event["event_types"]) == set(ALERTS) | {f"{a}_cleared" for a in ALERTS}
