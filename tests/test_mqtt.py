@@ -439,3 +439,127 @@ def test_discovery_removes_the_buttons_when_commands_are_off(tmp_path: Path) -> 
     )
     event = json.loads(d["homeassistant/event/nightstand_r1/alerts/config"])
     assert set(event["event_types"]) == set(ALERTS) | {f"{a}_cleared" for a in ALERTS}
+
+
+# -- TLS, client certificates and a command that waited too long --------------------------------
+def openssl(*args: str, cwd: Path) -> None:
+    exe = shutil.which("openssl")
+    if not exe:
+        pytest.fail("openssl not found: the TLS test makes its certificates with it: "
+                    "apt-get install openssl")  # fmt: skip
+    subprocess.run([exe, *args], cwd=cwd, check=True, capture_output=True, timeout=30)
+
+
+def make_certs(folder: Path) -> None:
+    """A CA, a server certificate for 127.0.0.1 and a client certificate, signed by it."""
+    ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"]
+    openssl("req", "-x509", *ec, "-days", "2", "-subj", "/CN=nightstand test CA",
+            "-keyout", "ca.key", "-out", "ca.crt", cwd=folder)  # fmt: skip
+    (folder / "san.ext").write_text("subjectAltName=IP:127.0.0.1\n")
+    for who, cn in (("server", "127.0.0.1"), ("client", "room-t")):
+        openssl("req", *ec, "-subj", f"/CN={cn}", "-keyout", f"{who}.key", "-out", f"{who}.csr",
+                cwd=folder)  # fmt: skip
+        ext = ["-extfile", "san.ext"] if who == "server" else []
+        openssl("x509", "-req", "-in", f"{who}.csr", "-CA", "ca.crt", "-CAkey", "ca.key",
+                "-CAcreateserial", "-days", "2", *ext, "-out", f"{who}.crt",
+                cwd=folder)  # fmt: skip
+        os.chmod(folder / f"{who}.key", 0o600)
+
+
+class StandIn:
+    """What the bridge needs of a RoomGateway: its log, its clock, and `request` (here, one that
+    takes `busy_s` to answer, as a loop busy with a plan would)."""
+
+    def __init__(self, busy_s: float) -> None:
+        import logging
+
+        self.log = logging.getLogger("test.mqtt")
+        self.clock = time.monotonic
+        self.busy_s = busy_s
+        self.requests: list[tuple[str, str, float]] = []
+
+    def request(self, what: str, who: str, timeout: float) -> str:
+        self.requests.append((what, who, timeout))
+        time.sleep(self.busy_s)
+        return "accepted: TO_BEDSIDE (the care home (MQTT) asked for it)"
+
+
+def test_tls_with_client_certificates_and_a_command_that_waited_too_long(tmp_path: Path) -> None:
+    from host.room.mqtt import MqttTap
+
+    make_certs(tmp_path)
+    broker = Broker(tmp_path)
+    text = broker.conf.read_text().replace("listener", "# plain listener off:")
+    broker.conf.write_text(
+        text + f"listener {broker.port} 127.0.0.1\ncafile {tmp_path / 'ca.crt'}\n"
+        f"certfile {tmp_path / 'server.crt'}\nkeyfile {tmp_path / 'server.key'}\n"
+        "require_certificate true\n"
+    )
+    pw = tmp_path / "mqtt.pass"
+    pw.write_text(USERS["room-a"] + "\n")
+    os.chmod(pw, 0o600)
+    body = (f'host = "127.0.0.1"\nport = {broker.port}\nroom = "a"\nusername = "room-a"\n'
+            'password_file = "mqtt.pass"\ntls = true\nca_file = "ca.crt"\n'
+            'cert_file = "client.crt"\nkey_file = "client.key"\ncommands = true\n'
+            "command_max_age_s = 0.5\n")  # fmt: skip
+    settings = _mqtt(tmp_path, body)
+    gw = StandIn(busy_s=1.0)
+    tap = MqttTap(settings, gw)
+    broker.start()
+    carer = None
+    try:
+        tap.start(gw)
+        end = time.monotonic() + 15
+        while not tap.connected and time.monotonic() < end:
+            time.sleep(0.02)
+        assert tap.connected, f"no TLS connection: {broker.log_text()}"
+        tap.status({"mission": {"state": "AT_BASE", "why": "-"}}, time.monotonic())
+        # the care home's client over TLS with its own certificate (the broker requires one)
+        carer = paho.Client(paho.CallbackAPIVersion.VERSION2, protocol=paho.MQTTv311)
+        carer.tls_set(ca_certs=str(tmp_path / "ca.crt"), certfile=str(tmp_path / "client.crt"),
+                      keyfile=str(tmp_path / "client.key"))  # fmt: skip
+        carer.username_pw_set("carer", USERS["carer"])
+        got: list[tuple[str, str]] = []
+        carer.on_message = lambda c, u, m: got.append((m.topic, m.payload.decode()))
+        carer.connect("127.0.0.1", broker.port)
+        carer.loop_start()
+        carer.subscribe("nightstand/#", 1)
+        end = time.monotonic() + 10
+        while not any(t == "nightstand/a/state" for t, _ in got) and time.monotonic() < end:
+            time.sleep(0.02)
+        assert json.loads(dict(got)["nightstand/a/state"])["mission"] == "AT_BASE"
+        # two presses at once: the first keeps the "loop" 1 s, the second waited past 0.5 s
+        for _ in range(2):
+            carer.publish("nightstand/a/command/call", "PRESS", qos=1).wait_for_publish(5)
+        end = time.monotonic() + 10
+        while len([t for t, _ in got if t == "nightstand/a/result"]) < 2:
+            assert time.monotonic() < end, got
+            time.sleep(0.02)
+        first, second = [json.loads(p) for t, p in got if t == "nightstand/a/result"]
+        assert first["accepted"] and len(gw.requests) == 1
+        assert not second["accepted"] and "too late" in second["outcome"], second
+        assert 0 < gw.requests[0][2] <= 0.5  # the loop was given only what was left of 0.5 s
+        # without a client certificate the broker does not even let it in
+        bare = paho.Client(paho.CallbackAPIVersion.VERSION2, protocol=paho.MQTTv311)
+        bare.tls_set(ca_certs=str(tmp_path / "ca.crt"))
+        bare.username_pw_set("carer", USERS["carer"])
+        seen: list[str] = []
+        bare.on_connect = lambda c, u, f, rc, p: seen.append(f"connack {rc}")
+        bare.on_disconnect = lambda c, u, f, rc, p: seen.append("closed")
+        try:
+            bare.connect("127.0.0.1", broker.port)  # TLS 1.3: the refusal comes just after
+            bare.loop_start()
+            end = time.monotonic() + 5
+            while "closed" not in seen and time.monotonic() < end:
+                time.sleep(0.02)
+        except OSError as e:  # the handshake itself refused (TLS 1.2)
+            seen.append(f"refused {e}")
+        finally:
+            bare.loop_stop()
+        assert seen and not any(x.startswith("connack") for x in seen), seen
+    finally:
+        if carer is not None:
+            carer.disconnect()
+            carer.loop_stop()
+        tap.close()
+        broker.stop()
