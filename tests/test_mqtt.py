@@ -292,6 +292,7 @@ def test_two_rooms_one_broker(tmp_path: Path) -> None:
                  == "TO_BEDSIDE", 5, "TO_BEDSIDE on MQTT")  # fmt: skip
             res = carer.last("nightstand/a/result")
             assert res["command"] == "call" and res["accepted"], res
+            carer.publish("nightstand/b/command/call", "PRESS")  # room B takes no commands
             (req,) = gw_a.events("request")
             assert req["who"] == "the care home (MQTT)" and req["what"] == "call"
             print(
@@ -322,6 +323,11 @@ def test_two_rooms_one_broker(tmp_path: Path) -> None:
                 not robot_b.paths_since(0)
                 and carer.last("nightstand/b/state")["mission"] == "AT_BASE"
             )
+
+            # -- the bed's state reaches the care home too: both persons lie in bed
+            pump(robots, lambda: all((carer.last(f"nightstand/{r}/state") or {}).get("in_bed")
+                                     for r in "ab"), 30, "in_bed in both rooms' state")  # fmt: skip
+            assert carer.last("nightstand/b/state")["bed_pose"] in ("lying", "reclining")
 
             # -- the broker away and back: reconnect, republish, and nobody moves meanwhile
             t_down = time.monotonic()
@@ -358,6 +364,12 @@ def test_two_rooms_one_broker(tmp_path: Path) -> None:
             pump(robots, lambda: all(carer.last(f"nightstand/{r}/availability") == "offline"
                                      for r in "ab"), 15, "both rooms offline")  # fmt: skip
             assert gw_a.proc.wait(10) == 0
+            for g in gws:  # a tap that raised would have been dropped, and said so
+                assert not g.events("tap_dropped"), g.events("tap_dropped")
+            for r in "ab":
+                st = json.loads((tmp_path / f"room-{r}" / "state" / "status.json").read_text())
+                print(f"room {r}: worst loop stall {st['sections']['loop']['max_stall_ms']} ms "
+                      f"in {st['sections']['loop']['max_stall_in']}")  # fmt: skip
             assert not robot_a.paths_since(t_end)
             print(f"MQTT test: {time.monotonic() - t0:.1f} s in all")
         finally:
@@ -421,6 +433,11 @@ def test_settings_name_what_is_wrong(tmp_path: Path) -> None:
     for body, want in bad.items():
         with pytest.raises(ConfigError, match=want):
             _mqtt(tmp_path, body)
+    (tmp_path / "junk.pem").write_text("not a certificate\n")
+    with pytest.raises(ConfigError, match=r"ca_file .*junk\.pem: not a CA certificate in PEM"):
+        _mqtt(tmp_path, 'host = "b"\nroom = "r1"\ntls = true\nca_file = "junk.pem"\n')
+    with pytest.raises(ConfigError, match=r"cert_file and key_file go together"):
+        _mqtt(tmp_path, 'host = "b"\nroom = "r1"\ntls = true\ncert_file = "junk.pem"\n')
     with pytest.raises(ConfigError, match=r"add an \[alerts\] section"):
         _mqtt(tmp_path, 'host = "broker"\nroom = "r1"\n', alerts=False)
     with pytest.raises(ConfigError, match=r"password file .*missing\.pass not found"):

@@ -124,6 +124,22 @@ def _readable(sec: Any, option: str) -> str | None:
     return path
 
 
+def _check_tls(ca: str | None, cert: str | None, key: str | None) -> None:
+    """Load the PEM files as the connection will (so `room check` finds a bad one)."""
+    import ssl
+
+    try:
+        ctx = ssl.create_default_context(cafile=ca)
+    except (ssl.SSLError, OSError) as e:
+        raise ConfigError(f"[mqtt] ca_file {ca}: not a CA certificate in PEM ({e})") from None
+    if cert is not None:
+        try:
+            ctx.load_cert_chain(cert, key)
+        except (ssl.SSLError, OSError) as e:
+            why = f"not a certificate and its key in PEM, or they do not match ({e})"
+            raise ConfigError(f"[mqtt] cert_file {cert} with key_file {key}: {why}") from None
+
+
 def read_settings(sec: Any) -> MqttSettings:
     """Every [mqtt] option, range-checked (host/config.py Section)."""
     host = sec.get("host", what="the broker's host name or address")
@@ -152,6 +168,8 @@ def read_settings(sec: Any) -> MqttSettings:
         which = "key_file" if cert is not None else "cert_file"
         raise ConfigError(f"[mqtt]: cert_file and key_file go together (the client certificate "
                           f"and its key): {which} is missing")  # fmt: skip
+    if tls:
+        _check_tls(ca, cert, key)
     port = sec.getint("port", 8883 if tls else 1883, minval=1, maxval=65535)
     username = sec.get("username", None) if sec.has("username") else None
     password = None
