@@ -54,6 +54,7 @@ ROOM_ID = re.compile(r"^[a-z0-9][a-z0-9_-]{0,31}$")
 TOPIC_PART = re.compile(r"^[A-Za-z0-9_-]+(/[A-Za-z0-9_-]+)*$")
 QUEUED_MAX = 200  # packets paho may hold for a slow broker before a publish is refused
 COMMAND_QUEUE = 4  # commands waiting for the command thread; more are refused as busy
+STATE_MIN_INTERVAL_S = 0.2  # the state is published on change, at most this often
 CLOSE_WAIT_S = 1.0  # at shutdown: how long `offline` may take to reach the broker
 FUTURE_SKEW_S = 2.0  # a command's `at` this far ahead of our wall clock is refused too
 WHO = "the care home (MQTT)"
@@ -339,7 +340,9 @@ class MqttTap(RoomTap):
         self.epoch = 0  # one more at each connect and disconnect
         self.connects = 0
         self._state: dict | None = None
-        self._state_json = ""
+        self._state_json = ""  # the last published, for a reconnect
+        self._dirty = False  # a change not published yet
+        self._state_at = -math.inf
         self._alerts: dict[str, bool] = {}
         self._faults: dict[str, str] = {}
         self._said = ""  # the last connection trouble logged (each distinct one once)
@@ -383,13 +386,19 @@ class MqttTap(RoomTap):
         if sections.get("mission", {}).get("state") != "FAULT":
             self._faults.pop("nightstand board", None)  # a person has reset it
         state = room_state(sections, self._alerts, self._faults)
-        if state == self._state:
+        if state != self._state:
+            self._state = state
+            self._dirty = True
+        # At most one state message per STATE_MIN_INTERVAL_S: a flapping field cannot flood the
+        # broker, and paho's thread (woken by each publish) rarely takes the GIL from the loop.
+        if not self._dirty or now - self._state_at < STATE_MIN_INTERVAL_S:
             return
         with self._lock:
-            self._state = state
             self._state_json = json.dumps(state, sort_keys=True)
             if self.connected:
                 self._publish(self.s.topic("state"), self._state_json, retain=True)
+        self._dirty = False
+        self._state_at = now
 
     def decision(self, log: Any, now: float) -> None:
         f = log.fields
@@ -453,7 +462,7 @@ class MqttTap(RoomTap):
             self._publish(self.s.topic("availability"), ONLINE, retain=True)
             for topic, payload in self.discovery.items():
                 self._publish(topic, payload, retain=True)
-            if self._state is not None:
+            if self._state_json:
                 self._publish(self.s.topic("state"), self._state_json, retain=True)
             if self.s.commands:
                 client.subscribe([(self.s.topic(f"command/{w}"), 1) for w in COMMANDS])
