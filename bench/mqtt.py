@@ -105,7 +105,7 @@ def main() -> None:
             bare_sent = {}
             for i in range(N):
                 bare_sent[f"bare {i}"] = time.monotonic()
-                bare.c.publish("nightstand/a/bare", json.dumps({"mission_why": f"bare {i}"}), qos=1)
+                bare.c.publish("nightstand/a/bare", json.dumps({"mission_why": f"bare {i}"}), qos=0)
                 time.sleep(BARE_PACE_S)
 
             def arrivals(topic: str) -> dict[str, float]:

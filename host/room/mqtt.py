@@ -395,9 +395,9 @@ class MqttTap(RoomTap):
             return
         with self._lock:
             self._state_json = json.dumps(state, sort_keys=True)
-            if self.connected:
-                self._publish(self.s.topic("state"), self._state_json, retain=True)
-        self._dirty = False
+            sent = not self.connected or self._publish(self.s.topic("state"), self._state_json,
+                                                       retain=True) is not None  # fmt: skip
+        self._dirty = not sent  # lost in a disconnect not seen yet: the connect sends it
         self._state_at = now
 
     def decision(self, log: Any, now: float) -> None:
@@ -443,8 +443,12 @@ class MqttTap(RoomTap):
 
     # -- paho's thread ----------------------------------------------------------------------------
     def _publish(self, topic: str, payload: str, retain: bool = False) -> Any:
-        """Queue one message for paho's thread (with self._lock held: never waits)."""
-        info = self.client.publish(topic, payload, qos=1, retain=retain)
+        """Queue one message for paho's thread (with self._lock held: never waits).
+
+        QoS 0: a message the connection lost is not kept for the next one, where paho would send
+        it after what on_connect published (an old state retained over the new).  Every
+        connect publishes everything again instead."""
+        info = self.client.publish(topic, payload, qos=0, retain=retain)
         return info if info.rc == 0 else None
 
     def _on_connect(self, client: Any, userdata: Any, flags: Any, reason: Any,
