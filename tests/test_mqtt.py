@@ -53,6 +53,15 @@ def pump(robots: list[RobotRadio], cond, timeout: float, what: str) -> float:
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
+def status(tmp_path: Path, room: str) -> dict:
+    """The sections of a room gateway's status file (what `nightstand room status` shows)."""
+    path = tmp_path / f"room-{room}" / "state" / "status.json"
+    try:
+        return json.loads(path.read_text())["sections"]
+    except (OSError, ValueError, KeyError):  # not written yet
+        return {}
+
+
 def mqtt_section(room: str, port: int, folder: Path, commands: bool, stuck_s: float) -> str:
     pw = folder / "mqtt.pass"
     pw.write_text(USERS[f"room-{room}"] + "\n")
@@ -177,6 +186,8 @@ def test_two_rooms_one_broker(tmp_path: Path) -> None:
             pump(robots, lambda: carer.last("nightstand/a/state")["alerts"]["robot_stuck"],
                  3, "robot_stuck in room A's state")  # fmt: skip
             assert any(e.get("alert") == "robot_stuck" for e in gw_a.events("alert"))
+            pump(robots, lambda: status(tmp_path, "a").get("alerts", {}).get("active")
+                 == "robot_stuck", 10, "robot_stuck on `room status`")  # fmt: skip
 
             # -- sent home, and arrived: AT_BASE (the robot says so for the path it was sent)
             t_home = time.monotonic()
@@ -222,6 +233,9 @@ def test_two_rooms_one_broker(tmp_path: Path) -> None:
             for gw in gws:
                 assert len(gw.events("request")) == (2 if gw is gw_a else 0)
             assert carer.last("nightstand/a/state")["mission"] == "AT_BASE"
+            pump(robots, lambda: all(status(tmp_path, r).get("mqtt", {}).get("connects") == 2
+                                     for r in "ab"), 10, "the reconnects in status")  # fmt: skip
+            assert status(tmp_path, "a")["mqtt"]["connected"] is True
             print(f"broker restarted -> both rooms republished: {t_again - t_back:.1f} s")
 
             # -- a clean stop says offline; a killed gateway's last will says it too

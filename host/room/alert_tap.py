@@ -2,7 +2,8 @@
 
 A tap (host/room/taps.py) that feeds the alerts core from what the gateway saw: bed events and
 samples, the camera's robot, the mission state (from the status sections), faults relayed by
-the boards; and the local time of day, read here, for the night window.  Each alert raised or
+the boards; and the local time of day, read here, for the night window.  What is raised is also
+a section of the status file (`nightstand room status`).  Each alert raised or
 cleared goes into the gateway's log (`alert`, `alert_cleared`) and to every tap as a decision,
 in the shape of the core's own `Log`: the live view can list it, the MQTT bridge publishes it.
 """
@@ -39,6 +40,7 @@ class AlertTap(RoomTap):
         self.core = Alerts(settings)
         self.gateway = gateway
         self.wall = wall
+        self._shown: dict | None = None
 
     def start(self, gateway: Any) -> None:
         self.gateway = gateway
@@ -68,6 +70,14 @@ class AlertTap(RoomTap):
             self.core.mission(m["state"], m.get("why", ""), now)
         self.core.tick(now, local_day_s(self.wall()))
         self._emit(now)
+        active = self.core.active()
+        shown = {"active": ", ".join(active) or "none"}
+        shown.update({name: a.reason for name, a in active.items()})
+        if shown != self._shown:  # on `nightstand room status`, beside the core's sections
+            self._shown = shown
+            svc = getattr(self.gateway, "svc", None)
+            if svc is not None:
+                svc.status.section("alerts", shown)
 
     def active(self) -> dict[str, AlertRaised]:
         return self.core.active()

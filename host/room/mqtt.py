@@ -346,6 +346,7 @@ class MqttTap(RoomTap):
         self._alerts: dict[str, bool] = {}
         self._faults: dict[str, str] = {}
         self._said = ""  # the last connection trouble logged (each distinct one once)
+        self._shown: dict | None = None
         self._commands: queue.Queue[_Command | None] = queue.Queue(COMMAND_QUEUE)
         self._worker: threading.Thread | None = None
         self._closing = False
@@ -383,6 +384,7 @@ class MqttTap(RoomTap):
         self.client.loop_start()
 
     def status(self, sections: dict[str, dict], now: float) -> None:
+        self._show()
         if sections.get("mission", {}).get("state") != "FAULT":
             self._faults.pop("nightstand board", None)  # a person has reset it
         state = room_state(sections, self._alerts, self._faults)
@@ -399,6 +401,17 @@ class MqttTap(RoomTap):
                                                        retain=True) is not None  # fmt: skip
         self._dirty = not sent  # lost in a disconnect not seen yet: the connect sends it
         self._state_at = now
+
+    def _show(self) -> None:
+        """The bridge's link on `nightstand room status` (a section of the status file)."""
+        shown = {"broker": f"{self.s.host}:{self.s.port}", "room": self.s.room,
+                 "connected": self.connected, "connects": self.connects,
+                 "commands": "allowed" if self.s.commands else "off"}  # fmt: skip
+        if shown != self._shown:
+            self._shown = shown
+            svc = getattr(self.gateway, "svc", None)
+            if svc is not None:
+                svc.status.section("mqtt", shown)
 
     def decision(self, log: Any, now: float) -> None:
         f = log.fields
