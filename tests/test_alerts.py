@@ -186,3 +186,45 @@ def test_settings_read_and_range_checked() -> None:
         read_settings(_section("[alerts]\nstuck_s = 1\n"))
     with pytest.raises(ConfigError, match="must differ from night_start"):
         read_settings(_section('[alerts]\nnight_start = "07:00"\n'))
+
+
+def test_the_alert_tap_tells_every_tap_and_the_log(caplog) -> None:
+    """On the gateway, an alert is a decision every other tap sees (the live view, MQTT), a log
+    line, and a section of the status file."""
+    import logging
+
+    from host.room.alert_tap import AlertTap
+    from host.room.taps import RoomTap, Taps
+
+    class Seen(RoomTap):
+        def __init__(self) -> None:
+            self.logs = []
+
+        def decision(self, log, now) -> None:
+            self.logs.append(log)
+
+    class Status:
+        def __init__(self) -> None:
+            self.sections = {}
+
+        def section(self, name, values) -> None:
+            self.sections[name] = dict(values)
+
+    class Gateway:  # what the tap uses of a RoomGateway: its log, its taps, its status file
+        log = logging.getLogger("test.alerts")
+        svc = type("Svc", (), {"status": Status()})()
+
+    gw, seen = Gateway(), Seen()
+    tap = AlertTap(S, gw, wall=lambda: 0.0)
+    gw.taps = Taps([tap, seen], gw.log, lambda: 0.0)
+    gw.taps.call("start", gw)
+    with caplog.at_level(logging.INFO, "test.alerts"):
+        gw.taps.call("status", {"mission": {"state": "FAULT", "why": "FAULT"}}, 10.0)
+        gw.taps.call("status", {"mission": {"state": "STOPPED", "why": "reset"}}, 20.0)
+    assert [(x.event, x.fields["alert"]) for x in seen.logs] == [
+        ("alert", ROBOT_FAULT),
+        ("alert_cleared", ROBOT_FAULT),
+    ]
+    assert seen.logs[0].level == logging.WARNING and "FAULT" in seen.logs[0].reason
+    assert [r.getMessage() for r in caplog.records] == ["alert", "alert_cleared"]
+    assert gw.svc.status.sections["alerts"] == {"active": "none"}

@@ -362,10 +362,10 @@ class MqttTap(RoomTap):
         c.will_set(s.topic("availability"), OFFLINE, qos=1, retain=True)
         c.reconnect_delay_set(1, s.reconnect_max_s)
         c.max_queued_messages_set(QUEUED_MAX)
-        c.on_connect = self._on_connect
-        c.on_connect_fail = self._on_connect_fail
-        c.on_disconnect = self._on_disconnect
-        c.on_message = self._on_message
+        c.on_connect = self._guarded(self._on_connect)
+        c.on_connect_fail = self._guarded(self._on_connect_fail)
+        c.on_disconnect = self._guarded(self._on_disconnect)
+        c.on_message = self._guarded(self._on_message)
         self.client = c
 
     # -- the tap (on the loop) --------------------------------------------------------------------
@@ -455,6 +455,18 @@ class MqttTap(RoomTap):
             self._worker.join(CLOSE_WAIT_S)
 
     # -- paho's thread ----------------------------------------------------------------------------
+    def _guarded(self, fn: Any) -> Any:
+        """A callback whose bug is logged: raised on paho's thread, it would end the bridge."""
+
+        def call(*args: Any) -> None:
+            try:
+                fn(*args)
+            except Exception as e:
+                logs.event(self.log, "mqtt_callback_failed", level=logging.ERROR,
+                           reason=f"{fn.__name__} raised {e!r}")  # fmt: skip
+
+        return call
+
     def _publish(self, topic: str, payload: str, retain: bool = False) -> Any:
         """Queue one message for paho's thread (with self._lock held: never waits).
 
