@@ -228,3 +228,16 @@ def test_the_alert_tap_tells_every_tap_and_the_log(caplog) -> None:
     assert seen.logs[0].level == logging.WARNING and "FAULT" in seen.logs[0].reason
     assert [r.getMessage() for r in caplog.records] == ["alert", "alert_cleared"]
     assert gw.svc.status.sections["alerts"] == {"active": "none"}
+
+
+def test_a_bed_empty_from_the_start_counts_as_out_of_bed() -> None:
+    """The tracker says nothing of a bed that was empty when the gateway started."""
+    c = Night(23 * H)
+    a = Alerts(S)
+    assert not c.run(a, 10 * 60, step=5)  # no samples: nothing is known, nothing is said
+    ev = c.run(a, 21 * 60, step=1, kg=np.zeros(4))  # the board streams an empty bed
+    assert names(ev, AlertRaised) == [OUT_OF_BED_NIGHT] and a.in_bed is False
+    a = Alerts(S)
+    c.run(a, 10, kg=LYING)
+    a.bed_event("in_bed", c.t)  # occupied: the tracker says so within its 1 s hold
+    assert not names(c.run(a, 25 * 60, step=1, kg=LYING, wobble=0.5), AlertRaised)

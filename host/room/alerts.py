@@ -2,7 +2,8 @@
 
 - `out_of_bed_night`: the person got out of bed at night and has not come back for
   `out_of_bed_s` (only the night's minutes count: out of bed at 21:00 with the night from 22:00
-  raises at 22:00 + out_of_bed_s); cleared when they are back in bed.
+  raises at 22:00 + out_of_bed_s); cleared when they are back in bed.  A bed that is empty when
+  the gateway starts (the bed board's samples for BED_SETTLE_S and no bed event) counts as out.
 - `no_movement`: in bed, and the bed's loads have not changed by `movement_kg` on any cell for
   `still_s`.  Breathing moves a few hundred grams; turning over moves kilograms.  A gap in the
   samples (the board away) is not stillness: the count starts again.
@@ -44,6 +45,9 @@ IN_BED = ("in_bed", "lying", "sitting_up_started", "sitting_up_cancelled", "sat_
 MOVING = ("TO_BEDSIDE", "TO_BASE")
 FAULT = "FAULT"
 DAY_S = 86400.0
+# The bed tracker says "in_bed" once an occupied bed's load has held 1 s, and says nothing of a
+# bed that was empty from the start: samples this long with no bed event mean an empty bed.
+BED_SETTLE_S = 30.0
 
 
 class AlertConfigError(ValueError):
@@ -112,6 +116,7 @@ class Alerts:
         self._anchor: np.ndarray | None = None
         self._still_since: float | None = None
         self._last_sample = -math.inf
+        self._streaming_since: float | None = None  # samples without a gap since then
         # the robot
         self.state = ""
         self.reason = ""
@@ -156,6 +161,8 @@ class Alerts:
         kg = np.asarray(kg, float)
         fresh = now - self._last_sample <= self.s.sample_gap_s
         self._last_sample = now
+        if not fresh or self._streaming_since is None:
+            self._streaming_since = now
         anchor = self._anchor
         if anchor is None or anchor.shape != kg.shape or not fresh:
             self._anchor = kg.copy()
@@ -200,6 +207,10 @@ class Alerts:
     def tick(self, now: float, day_s: float) -> None:
         s = self.s
         night = in_window(day_s, s.night_start_s, s.night_end_s)
+        streaming = now - self._last_sample <= s.sample_gap_s
+        if (self.in_bed is None and streaming and self._streaming_since is not None
+                and now - self._streaming_since >= BED_SETTLE_S):  # fmt: skip
+            self.in_bed = False  # empty from the start: no out_of_bed event will ever say so
         if self.in_bed is False and OUT_OF_BED_NIGHT not in self._active:
             if not night:
                 self._out_night_since = None
