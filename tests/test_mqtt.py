@@ -298,6 +298,7 @@ def test_settings_name_what_is_wrong(tmp_path: Path) -> None:
     base = 'host = "broker"\nroom = "r1"\nusername = "r1"\npassword_file = "mqtt.pass"\n'
     s = _mqtt(tmp_path, base + "commands = true\n")
     assert (s.password, s.port, s.commands, s.tls) == ("s3cret", 1883, True, False)
+    assert "s3cret" not in repr(s)
     assert s.topic("state") == "nightstand/r1/state"
     assert _mqtt(tmp_path, base + "tls = true\n").port == 8883
     os.chmod(pw, 0o644)

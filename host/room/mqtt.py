@@ -38,7 +38,7 @@ import socket
 import stat
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from host import logs
@@ -69,7 +69,7 @@ class MqttSettings:
     base_topic: str = "nightstand"
     discovery_prefix: str = "homeassistant"
     username: str | None = None
-    password: str | None = None
+    password: str | None = field(default=None, repr=False)  # never in a log line
     tls: bool = False
     ca_file: str | None = None
     cert_file: str | None = None
