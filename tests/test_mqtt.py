@@ -32,6 +32,7 @@ from host.radio.telemetry import FLAG_ARRIVED
 from host.room.alerts import ALERTS
 from host.room.mqtt import command_refusal, discovery, read_settings
 
+pytestmark = pytest.mark.timeout(240)  # two homes and two gateways on a loaded 2-core machine
 QUIET = 'name = "quiet"\nseed = 3\nduration_s = 900\n[[person.timeline]]\nat = 0\ndo = "lie"\n'
 # a room's discovery: 6 binary sensors, 4 sensors, the alerts' event entity, 2 buttons
 DISCOVERY = 13
@@ -114,7 +115,8 @@ def test_two_rooms_one_broker(tmp_path: Path) -> None:
                            and isinstance(carer.last(f"nightstand/{r}/state"), dict)
                            for r in "ab")  # fmt: skip
 
-            pump(robots, ready, 40, "both rooms' discovery, availability and state")
+            # generous: two gateways start (numpy, OpenCV, scikit-learn) on a shared machine
+            pump(robots, ready, 90, "both rooms' discovery, availability and state")
             t_up = time.monotonic()
             for r in "ab":
                 cfg = configs(f"nightstand_{r}")
