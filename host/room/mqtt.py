@@ -6,7 +6,7 @@ One bridge per room gateway (paho-mqtt; its network loop on paho's own thread, `
   (bed pose, mission state, robot link, board faults), an `event` entity for the alerts and, only
   when commands are allowed, two buttons (call the nightstand, send it home);
 - the room's state as one retained JSON document on `<base_topic>/<room>/state`, published when
-  it changes; alerts as events on `<base_topic>/<room>/event`;
+  it changes (at most every STATE_MIN_INTERVAL_S); alerts as events on `<base_topic>/<room>/event`;
 - availability on `<base_topic>/<room>/availability`: `online` on every connect, `offline` as the
   last will (the broker says it when the gateway vanishes) and at a clean stop;
 - on every (re)connect, discovery and the latest state again (a broker restarted without
