@@ -51,6 +51,8 @@ class Service:
         self.status = StatusWriter(self.state, self.side)
         self.devices: dict[str, Any] = {}
         self._status_writing = False
+        self._pending: dict[str, dict] = {}  # write_later: the latest document of each file
+        self._writing: set[str] = set()
         self._status_lock = threading.Lock()  # one writer of status.json at a time
         self._status_final = False
         self.reactor.add_timer(self._write_status, NOW, name="status file")
@@ -85,6 +87,35 @@ class Service:
 
         board.attach(self.reactor, on_events)
         return board
+
+    def write_later(self, name: str, doc: dict) -> None:
+        """Write a state file off the loop (its two fsyncs can take 100+ ms on a busy disk); the
+        latest document wins, and writes of one file never overlap or reorder."""
+        self._pending[name] = copy.deepcopy(doc)
+        if name not in self._writing:
+            self._next_write(name)
+
+    def _next_write(self, name: str) -> None:
+        doc = self._pending.pop(name, None)
+        if doc is None:
+            self._writing.discard(name)
+            return
+        self._writing.add(name)
+        self.reactor.run_in_thread(
+            self.state.write_json, name, doc, on_done=lambda _r: self._next_write(name),
+            on_error=lambda e: self._write_failed(name, e), name=f"write {name}",
+        )  # fmt: skip
+
+    def _write_failed(self, name: str, e: BaseException) -> None:
+        logs.event(self.log, "state_not_written", reason=repr(e), level=logging.WARNING,
+                   file=name)  # fmt: skip
+        self._next_write(name)
+
+    def flush_writes(self) -> None:
+        """At shutdown: what is still pending, written now (the loop is stopping anyway)."""
+        for name, doc in list(self._pending.items()):
+            self.state.write_json(name, doc)
+        self._pending.clear()
 
     # -- running ----------------------------------------------------------------------------------
     def _write_status(self, eventtime: float) -> float:

@@ -243,7 +243,7 @@ class RoomGateway:
                     self.log.log(o.level, o.event, extra={"event": o.event, "reason": o.reason,
                                                           "fields": o.fields})  # fmt: skip
         if self.core.persisted is not None:
-            self.state.write_json(MISSION_FILE, self.core.persisted)
+            self.svc.write_later(MISSION_FILE, self.core.persisted)
             self.core.persisted = None
         if sent:
             self.radio.wake()
@@ -363,7 +363,7 @@ class RoomGateway:
             return
         self.ep.dest64 = bytes(src64)
         self.peer_learnt = True
-        self.state.write_json(PEER_FILE, {"addr64": bytes(src64).hex()})
+        self.svc.write_later(PEER_FILE, {"addr64": bytes(src64).hex()})
         logs.event(self.log, "radio_peer", reason="learnt from a frame signed with the key",
                    addr64=bytes(src64).hex())  # fmt: skip
 
@@ -461,6 +461,7 @@ class RoomGateway:
         logs.event(self.log, "stop_sent", reason=reason, outcome=outcome)
 
     def _close(self, reason: str) -> None:
+        self.svc.flush_writes()
         self.state.write_json(MISSION_FILE, self.core.mission_state())
         self.taps.close()
         self.radio.close()
