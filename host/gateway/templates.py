@@ -92,6 +92,20 @@ onset_confidence = 0.5     # ... when the bed is at least this sure
 confirm_s = 10.0           # an onset with no sit-up this long after: the robot is called back
 calm_s = 5.0               # back in bed and still this long before a held trip goes on
 replan_s = 2.0             # a blocked trip tries a new plan this often
+
+# The live view: a web page of the camera with the map, path and robot, the mission and why,
+# the bed's night and the links (see the README).  Uncomment to serve it.
+# [web]
+# bind = "127.0.0.1"       # this machine only; any other address needs the token below
+# port = 8080              # 0: any free port (the log line web_listening names it)
+# token = "..."            # 16+ characters: then every request needs it (?token= or a Bearer
+#                          # header); e.g. python3 -c 'import secrets; print(secrets.token_urlsafe())'
+# allow_commands = false   # true: the page can call the nightstand / send it home (needs token)
+# fps = 2.0                # pictures a second, at most (0.2 .. 5)
+# jpeg_quality = 70
+# max_width = 800          # px: a wider camera image is scaled down
+# timeline_hours = 8.0     # how far back the bed's pose timeline goes
+# max_clients = 8          # open pages at once
 """
 
 ROBOT_TOML = """\
