@@ -99,7 +99,8 @@ replan_s = 2.0             # a blocked trip tries a new plan this often
 # bind = "127.0.0.1"       # this machine only; any other address needs the token below
 # port = 8080              # 0: any free port (the log line web_listening names it)
 # token = "..."            # 16+ characters: then every request needs it (?token= or a Bearer
-#                          # header); e.g. python3 -c 'import secrets; print(secrets.token_urlsafe())'
+#                          # header); make one with
+#                          # python3 -c 'import secrets; print(secrets.token_urlsafe())'
 # allow_commands = false   # true: the page can call the nightstand / send it home (needs token)
 # fps = 2.0                # pictures a second, at most (0.2 .. 5)
 # jpeg_quality = 70
