@@ -18,6 +18,7 @@ import json
 import os
 import select
 import shutil
+import socket
 import subprocess
 import tempfile
 import threading
@@ -67,10 +68,33 @@ def test_web_options_are_checked_at_load() -> None:
             cfg = loads(ROOM_TOML + "\n[web]\n" + text, "room.toml", tempfile.gettempdir())
             read_room(cfg)
             cfg.check_unused()
+    # the template's commented [web] section, uncommented, is what the reader knows
+    tpl = ROOM_TOML[ROOM_TOML.index("# [web]") :]
+    text = "\n".join(line[2:] for line in tpl.splitlines() if line[2:3].isalpha() or
+                     line.startswith("# ["))  # fmt: skip
+    cfg = loads(
+        ROOM_TOML + "\n" + text.replace('"..."', f'"{TOKEN}"'), "room.toml", tempfile.gettempdir()
+    )
+    w = read_room(cfg).extras["web"]
+    cfg.check_unused()
+    assert (w.bind, w.port, w.token, w.allow_commands) == ("127.0.0.1", 8080, TOKEN, False)
     # a wrong token is not echoed back into a log or a terminal
     with pytest.raises(ConfigError) as e:
         web('token = "not-long-enough"')
     assert "not-long-enough" not in str(e.value)
+
+
+def test_a_taken_port_is_one_line_saying_what_to_do() -> None:
+    from host.room.web import WebError, _bind
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        s = web(f"port = {port}").extras["web"]
+        with pytest.raises(WebError, match=rf"\[web\] cannot listen on 127.0.0.1 port {port}: .*"
+                           "choose another port"):  # fmt: skip
+            _bind(s, None)
 
 
 # -- HTTP -----------------------------------------------------------------------------------------

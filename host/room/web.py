@@ -40,7 +40,6 @@ import numpy as np
 from host import logs
 from host.room.coordinator import MOVING
 from host.room.taps import RoomTap
-from host.room.web_draw import Overlay, Scene, encode_jpeg, roadmap_cells
 
 STATIC = Path(__file__).with_name("web_static")
 COMMANDS = {"/api/call": "call", "/api/home": "home"}
@@ -140,7 +139,6 @@ class Live:
 
     def __init__(self, timeline_hours: float) -> None:
         self.lock = threading.Lock()
-        self.changed = threading.Event()
         self.image: np.ndarray | None = None
         self.image_seq = 0
         self.robot: tuple | None = None  # x, y, theta, confidence
@@ -161,7 +159,8 @@ class Live:
             return "no data"
         bed = sections.get("bed", {})
         if bed.get("in_bed"):
-            return str(bed.get("pose", "unknown"))
+            pose = str(bed.get("pose", "unknown"))
+            return "in bed" if pose == "unknown" else pose  # the pose not told yet
         return "out of bed" if bed.get("last_event") == "out_of_bed" else "unknown"
 
     def note_bed(self, label: str, wall: float) -> None:
@@ -220,7 +219,11 @@ class WebTap(RoomTap):
         self.clearance_cells = (
             gs.planning.robot_radius_m + gs.planning.margin_m
         ) / gs.camera.cell_m
-        self.overlay = Overlay(gateway.perception.calib.H, gateway.perception.grid)
+        # cv2 and the planner only when the gateway runs: `room check` reads [web] without them
+        from host.room import web_draw
+
+        self.draw = web_draw
+        self.overlay = web_draw.Overlay(gateway.perception.calib.H, gateway.perception.grid)
         from host.room.gateway import _bed_corners  # loaded already: the gateway builds us
 
         self.bed = _bed_corners(gateway.bed_shape)
@@ -263,7 +266,6 @@ class WebTap(RoomTap):
                 live.blocked = blocked
                 live.blocked_seq += 1
             live.now = now
-        live.changed.set()
 
     def plan(self, result: Any, now: float) -> None:
         if result.found and len(result.points) > 1:
@@ -279,7 +281,6 @@ class WebTap(RoomTap):
             self.live.decisions.append(d)
             if log.event == "stop":
                 self.live.path = None
-        self.live.changed.set()
 
     def status(self, sections: dict[str, dict], now: float) -> None:
         live = self.live
@@ -290,7 +291,6 @@ class WebTap(RoomTap):
 
     def close(self) -> None:
         self._stop.set()
-        self.live.changed.set()
         self.hub.close()
         if self._threads:  # shutdown() waits for serve_forever: only once it has run
             self.server.shutdown()  # it notices within its 0.5 s poll
@@ -304,11 +304,11 @@ class WebTap(RoomTap):
         drawn_seq = -1
         roadmap: np.ndarray | None = None
         roadmap_seq, roadmap_at = -1, -math.inf
+        failed: str | None = None
         while not self._stop.is_set():
             t0 = time.monotonic()
             live = self.live
             with live.lock:
-                live.changed.clear()
                 image, seq = live.image, live.image_seq
                 blocked, bseq = live.blocked, live.blocked_seq
                 robot, robot_t, person = live.robot, live.robot_t, live.person
@@ -326,21 +326,25 @@ class WebTap(RoomTap):
                     and t0 - roadmap_at >= ROADMAP_EVERY_S
                 ):
                     t1 = time.perf_counter()
-                    roadmap = roadmap_cells(blocked, self.clearance_cells)
+                    roadmap = self.draw.roadmap_cells(blocked, self.clearance_cells)
                     self.roadmap_max_s = max(self.roadmap_max_s, time.perf_counter() - t1)
                     roadmap_seq, roadmap_at = bseq, t0
                 jpeg = None
                 if image is not None and seq != drawn_seq:
-                    scene = Scene(blocked, roadmap, path, robot[:3] if robot else None, fresh,
-                                  person, self.bed, self.places)  # fmt: skip
-                    jpeg = encode_jpeg(self.overlay.draw(image, scene, self.s.max_width),
-                                       self.s.jpeg_quality)  # fmt: skip
+                    pose = robot[:3] if robot else None
+                    scene = self.draw.Scene(blocked, roadmap, path, pose, fresh, person, self.bed,
+                                            self.places)  # fmt: skip
+                    picture = self.overlay.draw(image, scene, self.s.max_width)
+                    jpeg = self.draw.encode_jpeg(picture, self.s.jpeg_quality)
                     drawn_seq = seq
                 doc = self._document(sections, decisions, timeline, robot, robot_t, fresh, now,
                                      path, drawn_seq)  # fmt: skip
                 self.hub.publish(json.dumps(doc, default=_jsonable).encode(), jpeg)
-            except Exception as e:  # a drawing bug must not end the view; say it once a period
-                logs.event(self.log, "web_publish_failed", level=logging.ERROR, reason=repr(e))
+                failed = None
+            except Exception as e:  # a drawing bug must not end the view: said once, retried
+                if repr(e) != failed:
+                    logs.event(self.log, "web_publish_failed", level=logging.ERROR, reason=repr(e))
+                failed = repr(e)
             self.publish_max_s = max(self.publish_max_s, time.monotonic() - t0)
             self._stop.wait(max(0.0, period - (time.monotonic() - t0)))
 

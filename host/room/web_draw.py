@@ -52,6 +52,14 @@ class Overlay:
         self.H = np.asarray(H, float)
         self.grid = grid
         self.warp = FloorWarp(self.H, grid)
+        self._solids: dict[tuple, np.ndarray] = {}
+
+    def _solid(self, shape: tuple, colour: tuple) -> np.ndarray:
+        """An image of one colour, made once (filling one per frame cost more than the rest)."""
+        key = (shape, colour)
+        if key not in self._solids:
+            self._solids[key] = np.full(shape, colour, np.uint8)
+        return self._solids[key]
 
     def to_px(self, xy: np.ndarray) -> np.ndarray:
         pts = np.asarray(xy, np.float64).reshape(-1, 1, 2)
@@ -62,12 +70,13 @@ class Overlay:
         img = image.copy() if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
         h, w = img.shape[:2]
         if scene.blocked is not None:
-            mask = self.warp.to_image(scene.blocked, (w, h))
-            tint = np.empty_like(img)
-            tint[:] = OBSTACLE
-            img[mask] = cv2.addWeighted(img, 1 - OBSTACLE_ALPHA, tint, OBSTACLE_ALPHA, 0)[mask]
+            mask = self.warp.to_image(scene.blocked, (w, h)).astype(np.uint8)
+            tinted = cv2.addWeighted(img, 1 - OBSTACLE_ALPHA, self._solid(img.shape, OBSTACLE),
+                                     OBSTACLE_ALPHA, 0)  # fmt: skip
+            cv2.copyTo(tinted, mask, img)  # masked copies: far cheaper than boolean indexing
         if scene.roadmap is not None:
-            img[self.warp.to_image(scene.roadmap, (w, h))] = ROADMAP
+            mask = self.warp.to_image(scene.roadmap, (w, h)).astype(np.uint8)
+            cv2.copyTo(self._solid(img.shape, ROADMAP), mask, img)
         if len(scene.bed) >= 3:
             cv2.polylines(img, [self._ints(scene.bed)], True, BED, 2, cv2.LINE_AA)
         for _name, x, y, th in scene.places:

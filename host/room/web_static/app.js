@@ -9,7 +9,7 @@ const q = token ? "token=" + encodeURIComponent(token) : "";
 const $ = (id) => document.getElementById(id);
 const POSE_COLOURS = {
   "lying": "#3b82f6", "reclining": "#8b5cf6", "sitting_up": "#f59e0b",
-  "sitting_leg_up": "#f97316", "sitting": "#ef4444", "out of bed": "#64748b",
+  "sitting_leg_up": "#f97316", "sitting": "#ef4444", "in bed": "#1e3a8a", "out of bed": "#64748b",
   "unknown": "#334155", "no data": "#111827",
 };
 let frameShown = -1;
@@ -76,7 +76,8 @@ function renderBed(bed, tl, now) {
   }
   svg.innerHTML = rects.join("");
   svg.dataset.poses = entries.map((e) => e[1]).join(",");
-  const back = span >= 3600 ? (span / 3600).toFixed(1) + " h" : Math.round(span / 60) + " min";
+  const back = span >= 3600 ? (span / 3600).toFixed(1) + " h" :
+    span >= 120 ? Math.round(span / 60) + " min" : Math.round(span) + " s";
   text("tl-start", back + " ago (" + clock(start) + ")");
   text("tl-end", "now (" + clock(now) + ")");
   $("tl-legend").innerHTML = [...seen].map((l) => '<li><i style="background:' +
