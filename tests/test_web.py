@@ -436,6 +436,8 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
                 f"{time.monotonic() - t_run1:.1f} s ({t_run2 - t_run1:.1f} s to listen)"
             )
             assert gw.stop() == 0
+            status = json.loads((tmp_path / "room" / "state" / "status.json").read_text())
+            assert status["sections"]["web"] == {"url": url, "token": True, "commands": True}
         finally:
             gw.stop()
             robot.close()
