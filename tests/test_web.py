@@ -97,6 +97,14 @@ def test_a_taken_port_is_one_line_saying_what_to_do() -> None:
             _bind(s, None)
 
 
+def test_without_chromium_the_browser_test_fails_with_the_install_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    with pytest.raises(pytest.fail.Exception, match=r"apt-get install -y chromium"):
+        Browser(tmp_path / "profile")
+
+
 # -- HTTP -----------------------------------------------------------------------------------------
 def http(url: str, method: str = "GET", headers: dict | None = None) -> tuple[int, bytes, Any]:
     req = urllib.request.Request(url, b"" if method == "POST" else None, headers or {},

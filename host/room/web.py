@@ -29,7 +29,7 @@ import socket
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
@@ -64,13 +64,13 @@ class WebError(ValueError):
 class WebSettings:
     bind: str
     port: int
-    token: str | None
-    allow_commands: bool
-    fps: float
-    jpeg_quality: int
-    max_width: int
-    timeline_hours: float
-    max_clients: int
+    token: str | None = field(repr=False)  # never in a log line or a traceback
+    allow_commands: bool = False
+    fps: float = 2.0
+    jpeg_quality: int = 70
+    max_width: int = 800
+    timeline_hours: float = 8.0
+    max_clients: int = 8
 
     @property
     def local(self) -> bool:
