@@ -2,12 +2,13 @@
 headless Chromium driven through the DevTools protocol (over its pipe: no extra library).
 
 One home, one browser, two runs of the gateway:
-- on 127.0.0.1 with no token and commands off: the page loads, the screenshot shows the robot's
-  marker where the emulator's truth (`GET /truth`, through the emulator's own camera) has it, the
-  links are up, the layout fits a phone; a POST command is refused and the mission is unmoved;
-- on 0.0.0.0 with a token and commands on: everything without the token is 401, a command
-  needs it in the Authorization header; the page's own button calls the nightstand, and the page
-  shows the mission go to TO_BEDSIDE with its path, then TO_BASE when sent home.
+- on 127.0.0.1 with no token and commands off: the page and its state are served, a POST command
+  is refused (403) and the mission is unmoved, a foreign Host name gets nothing;
+- on 0.0.0.0 with a token and commands on: everything without the token is 401, a command needs
+  it in the Authorization header.  In the browser: the links are up, the layout fits a phone, the
+  page's own button calls the nightstand and the page shows TO_BEDSIDE with the path drawn; the
+  screenshot shows the robot's marker where the emulator's truth (`GET /truth`, through the
+  emulator's own camera) has it; sent home, the page shows TO_BASE.
 """
 
 from __future__ import annotations
@@ -301,7 +302,7 @@ def robot_marker(shot: np.ndarray, rect: dict) -> tuple[float, float, int]:
     b, g, r = crop[..., 0], crop[..., 1], crop[..., 2]
     mask = ((r > 190) & (b > 190) & (g < 90)).astype(np.uint8)
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((7, 7), np.uint8))  # the heading line out
-    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask)
+    n, _, stats, cents = cv2.connectedComponentsWithStats(mask)
     assert n > 1, "no magenta robot marker in the picture"
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     return x0 + cents[k][0], y0 + cents[k][1], int(stats[k, cv2.CC_STAT_AREA])
@@ -331,15 +332,18 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
     t_start = time.monotonic()
     scen = tmp_path / "quiet.toml"
     scen.write_text(QUIET)
-    browser = Browser(tmp_path / "profile")  # starts while the home and the gateway do
+    browser: Browser | None = None
     with Home(str(scen)) as home:
         cfg = make_config(home, tmp_path / "room", "\n[web]\nport = 0\n")
         base_text = cfg.read_text()
         robot = PlayedRobot(RobotRadio(home, tmp_path / "room" / "radio.key"))
+        t_config = time.monotonic()
         gw = Gateway(cfg)
         try:
             # -- run 1: this machine only, no token, commands off ---------------------------------
             url = listening(gw)
+            t_listen = time.monotonic()
+            browser = Browser(tmp_path / "profile")  # it starts while run 1 is checked and ends
             assert url.startswith("http://127.0.0.1:")
             code, body, _ = http(url)
             assert code == 200 and b'id="mission-state"' in body
@@ -440,8 +444,10 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
             poses = browser.js("document.getElementById('bed-timeline').dataset.poses")
             assert poses and browser.js("document.querySelectorAll('#bed-timeline rect').length")
             print(
-                f"bed timeline: {poses}; run 1 took {t_run1 - t_start:.1f} s, run 2 "
-                f"{time.monotonic() - t_run1:.1f} s ({t_run2 - t_run1:.1f} s to listen)"
+                f"bed timeline: {poses}; home and state files {t_config - t_start:.1f} s, "
+                f"run 1 listening {t_listen - t_config:.1f} s later, done {t_run1 - t_start:.1f}"
+                f" s after the start; run 2 listening {t_run2 - t_run1:.1f} s later, done "
+                f"{time.monotonic() - t_run1:.1f} s later"
             )
             assert gw.stop() == 0
             status = json.loads((tmp_path / "room" / "state" / "status.json").read_text())
@@ -449,4 +455,5 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
         finally:
             gw.stop()
             robot.close()
-            browser.close()
+            if browser is not None:
+                browser.close()

@@ -490,6 +490,7 @@ class Handler(BaseHTTPRequestHandler):
                                 "max_clients)")  # fmt: skip
         try:
             self.send_response(200)
+            self.send_header("X-Accel-Buffering", "no")  # a proxy in front must not hold it back
             self._plain_headers("text/event-stream", None)
             seen = -1  # the first wait returns the latest state at once
             while not hub.closed:
@@ -528,7 +529,7 @@ def _bind(s: WebSettings, tap: WebTap) -> ThreadingHTTPServer:
 
 
 def _url(s: WebSettings, port: int) -> str:
-    host = "127.0.0.1" if s.bind in ("0.0.0.0", "localhost") else s.bind
+    host = {"0.0.0.0": "127.0.0.1", "localhost": "127.0.0.1", "::": "::1"}.get(s.bind, s.bind)
     if ":" in host:
         host = f"[{host}]"
     return f"http://{host}:{port}/"
