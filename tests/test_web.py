@@ -371,7 +371,7 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
             browser.attach()
             url = listening(gw)
             t_run2 = time.monotonic()
-            for route in ("", "api/state", "frame.jpg", "events", "index.html"):
+            for route in ("", "api/state", "api/timeline", "frame.jpg", "events", "index.html"):
                 code, _, headers = http(url + route)
                 assert code == 401 and headers["WWW-Authenticate"].startswith("Bearer"), route
                 assert http(url + route, headers=bearer(TOKEN[:-1] + "?"))[0] == 401, route

@@ -151,6 +151,7 @@ class Live:
         self.decisions: deque[dict] = deque(maxlen=DECISIONS_KEPT)
         self.timeline: deque[list] = deque(maxlen=TIMELINE_MAX)  # [wall time, label]
         self.timeline_s = timeline_hours * 3600.0
+        self.timeline_version = 0  # the page fetches the timeline again when this changes
         self.now = 0.0  # the room's clock at the last call
 
     def bed_label(self, sections: dict[str, dict]) -> str:
@@ -165,9 +166,11 @@ class Live:
 
     def note_bed(self, label: str, wall: float) -> None:
         if not self.timeline or self.timeline[-1][1] != label:
-            self.timeline.append([wall, label])
+            self.timeline.append([wall, label])  # entries are never changed once in
+            self.timeline_version += 1
         while len(self.timeline) > 1 and self.timeline[1][0] < wall - self.timeline_s:
             self.timeline.popleft()  # the one before the window's start stays: it says what was
+            self.timeline_version += 1
 
 
 class Hub:
@@ -178,6 +181,7 @@ class Hub:
         self.version = 0
         self.state = b"{}"
         self.jpeg: bytes | None = None
+        self.timeline = b'{"entries": []}'
         self.closed = False
         self.clients = 0
 
@@ -305,6 +309,7 @@ class WebTap(RoomTap):
         roadmap: np.ndarray | None = None
         roadmap_seq, roadmap_at = -1, -math.inf
         failed: str | None = None
+        tl_sent = -1
         while not self._stop.is_set():
             t0 = time.monotonic()
             live = self.live
@@ -314,7 +319,8 @@ class WebTap(RoomTap):
                 robot, robot_t, person = live.robot, live.robot_t, live.person
                 path, sections, now = live.path, live.sections, live.now
                 decisions = list(live.decisions)
-                timeline = [list(e) for e in live.timeline]
+                tl_version = live.timeline_version
+                timeline = list(live.timeline) if tl_version != tl_sent else None
             state = sections.get("mission", {}).get("state")
             if state not in MOVING:
                 path = None
@@ -337,7 +343,10 @@ class WebTap(RoomTap):
                     picture = self.overlay.draw(image, scene, self.s.max_width)
                     jpeg = self.draw.encode_jpeg(picture, self.s.jpeg_quality)
                     drawn_seq = seq
-                doc = self._document(sections, decisions, timeline, robot, robot_t, fresh, now,
+                if timeline is not None:  # only when it changed: a night is thousands of entries
+                    self.hub.timeline = json.dumps({"entries": timeline}).encode()
+                    tl_sent = tl_version
+                doc = self._document(sections, decisions, tl_sent, robot, robot_t, fresh, now,
                                      path, drawn_seq)  # fmt: skip
                 self.hub.publish(json.dumps(doc, default=_jsonable).encode(), jpeg)
                 failed = None
@@ -348,7 +357,7 @@ class WebTap(RoomTap):
             self.publish_max_s = max(self.publish_max_s, time.monotonic() - t0)
             self._stop.wait(max(0.0, period - (time.monotonic() - t0)))
 
-    def _document(self, sections: dict, decisions: list, timeline: list, robot: tuple | None,
+    def _document(self, sections: dict, decisions: list, timeline: int, robot: tuple | None,
                   robot_t: float, fresh: bool, now: float, path: np.ndarray | None,
                   frame_seq: int) -> dict:  # fmt: skip
         rb = None
@@ -368,7 +377,7 @@ class WebTap(RoomTap):
             "robot": rb,
             "path": None if path is None else np.round(np.asarray(path), 3).tolist(),
             "decisions": decisions,
-            "timeline": {"hours": self.s.timeline_hours, "entries": timeline},
+            "timeline": {"hours": self.s.timeline_hours, "version": timeline},
             "frame": frame_seq,
             "commands": self.s.allow_commands,
             "web": {
@@ -449,6 +458,8 @@ class Handler(BaseHTTPRequestHandler):
             return self._send(tap.page, "text/html; charset=utf-8")
         if route == "/api/state":
             return self._send(tap.hub.state, "application/json")
+        if route == "/api/timeline":
+            return self._send(tap.hub.timeline, "application/json")
         if route == "/frame.jpg":
             jpeg = tap.hub.jpeg
             if jpeg is None:

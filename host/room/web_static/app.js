@@ -14,6 +14,7 @@ const POSE_COLOURS = {
 };
 let frameShown = -1;
 let frameLoading = false;
+let timeline = {version: -1, entries: [], loading: false};
 
 function text(id, s) { const e = $(id); if (e.textContent !== s) e.textContent = s; }
 
@@ -49,6 +50,15 @@ function renderMission(m, path) {
   text("mission-more", more.join(" · "));
 }
 
+function fetchTimeline(version) {
+  // fetched only when it changed: a whole night of pose changes is too much for every update
+  if (version === timeline.version || timeline.loading) return;
+  timeline.loading = true;
+  fetch("api/timeline" + (q ? "?" + q : "")).then((r) => r.json()).then((body) => {
+    timeline = {version: version, entries: body.entries, loading: false};
+  }).catch(() => { timeline.loading = false; });
+}
+
 function renderBed(bed, tl, now) {
   const known = bed.pose && bed.pose !== "unknown";
   text("bed-pose", bed.in_bed ? (known ? bed.pose : "in bed") : "not in bed");
@@ -57,7 +67,7 @@ function renderBed(bed, tl, now) {
   if (bed.last_event) more.push("last: " + bed.last_event + " " + bed.last_event_ago_s + " s ago");
   text("bed-more", more.join(" · "));
   // the last hours, or since the first sample when the gateway has not run that long
-  const entries = tl.entries;
+  const entries = timeline.entries;
   const start = Math.max(now - tl.hours * 3600, entries.length ? entries[0][0] : now - 60);
   const span = Math.max(now - start, 1);
   const svg = $("bed-timeline");
@@ -116,6 +126,7 @@ function escapeHtml(s) {
 
 function render(s) {
   renderMission(s.mission || {}, s.path);
+  fetchTimeline(s.timeline.version);
   renderBed(s.bed || {}, s.timeline, s.now);
   renderLinks(s.devices || {}, s.radio, s.now);
   renderDecisions(s.decisions || []);
