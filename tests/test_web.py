@@ -380,6 +380,9 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
             assert http(url + "api/call", "POST")[0] == 401
             assert http(url + "api/call?token=" + TOKEN, "POST")[0] == 401  # the header only
             assert not gw.events("request")
+            # fourteen refusals, one log line: a scanner on the network cannot fill the log
+            refused = [e for e in gw.events("web_refused") if e["code"] == 401]
+            assert len(refused) == 1 and refused[0]["client"] == "127.0.0.1", refused
 
             browser.open(url + "?token=" + TOKEN)
             wait_page(browser, "document.getElementById('mission-state').textContent == "

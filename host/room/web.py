@@ -50,6 +50,7 @@ TIMELINE_MAX = 20000  # pose changes kept (a restless night has a few hundred)
 ROADMAP_EVERY_S = 2.0  # the roadmap is drawn from a map at most this old
 KEEPALIVE_S = 10.0  # an idle event stream gets a comment this often (proxies drop silent ones)
 CLOSE_TIMEOUT_S = 2.0
+REFUSAL_LOG_EVERY_S = 10.0  # one web_refused line per client and code in this time
 
 
 class WebError(ValueError):
@@ -206,6 +207,26 @@ class Hub:
             self.cond.notify_all()
 
 
+class Quieter:
+    """At most one log line per key (a refusal's code and client) every `every_s`: a scanner on
+    the network must not fill the gateway's log."""
+
+    def __init__(self, every_s: float, keep: int = 256) -> None:
+        self.every_s = every_s
+        self.keep = keep
+        self.last: dict[Any, float] = {}
+        self.lock = threading.Lock()
+
+    def due(self, key: Any, now: float) -> bool:
+        with self.lock:
+            if now - self.last.get(key, -math.inf) < self.every_s:
+                return False
+            if len(self.last) >= self.keep:
+                self.last.clear()  # many clients at once: forget them all rather than grow
+            self.last[key] = now
+            return True
+
+
 # -- the tap --------------------------------------------------------------------------------------
 class WebTap(RoomTap):
     name = "web"
@@ -217,6 +238,7 @@ class WebTap(RoomTap):
         self.log = getattr(gateway, "log", logging.getLogger("nightstand.web"))
         self.live = Live(s.timeline_hours)
         self.hub = Hub()
+        self.refusals = Quieter(REFUSAL_LOG_EVERY_S)
         self.page = page()
         gs = gateway.settings
         self.fix_max_age_s = gs.camera.fix_max_age_s
@@ -421,8 +443,10 @@ class Handler(BaseHTTPRequestHandler):
         return host in LOCAL_NAMES or is_loopback(host)
 
     def _refuse(self, code: int, why: str) -> None:
-        logs.event(self.tap.log, "web_refused", level=logging.WARNING, reason=why, code=code,
-                   client=self.client_address[0], path=urlsplit(self.path).path)  # fmt: skip
+        client = self.client_address[0]
+        if self.tap.refusals.due((code, client), time.monotonic()):
+            logs.event(self.tap.log, "web_refused", level=logging.WARNING, reason=why, code=code,
+                       client=client, path=urlsplit(self.path).path)  # fmt: skip
         body = json.dumps({"error": why}).encode()
         self.send_response(code)
         if code == 401:
