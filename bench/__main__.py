@@ -251,6 +251,12 @@ def _mqtt() -> None:
     mqtt.main()
 
 
+def _web() -> None:
+    from bench import web
+
+    web.main()
+
+
 SECTIONS = {
     "protocol": protocol_bench,
     "radio": _radio,
@@ -261,6 +267,7 @@ SECTIONS = {
     "reactor": _reactor,
     "room_loop": _room_loop,
     "mqtt": _mqtt,
+    "web": _web,
 }
 
 

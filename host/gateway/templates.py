@@ -125,6 +125,21 @@ replan_s = 2.0             # a blocked trip tries a new plan this often
 # to nightstand/room-12/command/#.  A command older than this is never carried out:
 # commands = false
 # command_max_age_s = 3.0
+
+# The live view: a web page of the camera with the map, path and robot, the mission and why,
+# the bed's night and the links (see the README).  Uncomment to serve it.
+# [web]
+# bind = "127.0.0.1"       # this machine only; any other address needs the token below
+# port = 8080              # 0: any free port (the log line web_listening names it)
+# token = "..."            # 16+ characters: then every request needs it (?token= or a Bearer
+#                          # header); make one with
+#                          # python3 -c 'import secrets; print(secrets.token_urlsafe())'
+# allow_commands = false   # true: the page can call the nightstand / send it home (needs token)
+# fps = 2.0                # pictures a second, at most (0.2 .. 5)
+# jpeg_quality = 70
+# max_width = 800          # px: a wider camera image is scaled down
+# timeline_hours = 8.0     # how far back the bed's pose timeline goes
+# max_clients = 8          # open pages at once
 """
 
 ROBOT_TOML = """\
