@@ -7,6 +7,8 @@ nightstand robot run [--config FILE]               the robot gateway (host/robot
 nightstand room calibrate camera [--frames 4]      the empty room's frames -> camera.json
 nightstand room calibrate bed --known-kg KG [--step tare|weight]   tare, known weight -> bed.json
 nightstand room enrol [--seconds 20]               the person lying still -> baseline.json
+nightstand room run [--record FILE.mcap]           the room gateway (host/room/gateway.py)
+nightstand room replay FILE.mcap [--bed-model M]   decide again from a recording, report changes
 """
 
 from __future__ import annotations
@@ -188,12 +190,31 @@ def _room_run_parser(sub: argparse._SubParsersAction) -> None:
         "--log-level", choices=["debug", "info", "warning", "error"], default=None,
         help="debug, info, warning or error (default: the config's, or info)",
     )  # fmt: skip
+    run.add_argument("--record", metavar="FILE.mcap",
+                     help="record the night for `room replay` and Foxglove (the [record] "
+                          "section's settings, this path)")  # fmt: skip
+    rep = sub.add_parser("replay", help="decide again from a recording; say where it differs")
+    rep.add_argument("recording", help="the FILE.mcap `room run --record` wrote")
+    rep.add_argument("--config", help="take the settings from this room.toml instead of the "
+                                      "recording's")  # fmt: skip
+    rep.add_argument(
+        "--bed-model",
+        metavar="MODEL.json",
+        help="replay with this pose model instead of the recorded one",
+    )
+    rep.add_argument(
+        "--show", type=int, default=3, metavar="N", help="differences to show in full (default 3)"
+    )
 
 
 def _room_run(side: str, args: argparse.Namespace) -> int:
     from host.room.gateway import RoomGateway  # numpy, cv2: only for `run`
 
     settings = load_gateway_config(args.config, side)
+    if args.record:
+        from host.room import record
+
+        settings.extras["record"] = record.with_path(args.record, settings.extras.get("record"))
     try:
         gateway = RoomGateway(settings, log_level=args.log_level)
     except ValueError as e:  # a calibration, model or state file that is not what it must be
@@ -202,13 +223,19 @@ def _room_run(side: str, args: argparse.Namespace) -> int:
     return gateway.run()
 
 
+def _room_replay(side: str, args: argparse.Namespace) -> int:
+    from host.room import replay  # numpy, the planner: only for `replay`
+
+    return replay.main(args.recording, args.config, args.bed_model, args.show)
+
+
 def main(side: str, argv: list[str] | None) -> int:
     args = build_parser(side).parse_args(argv)
     commands = {"init": _init, "check": _check, "status": _status}
     if side == "robot":
         commands["run"] = _robot_run
     if side == "room":
-        commands.update(run=_room_run, calibrate=_calibrate, enrol=_enrol)
+        commands.update(run=_room_run, calibrate=_calibrate, enrol=_enrol, replay=_room_replay)
     try:
         return commands[args.cmd](side, args)
     except (ConfigError, StateError) as e:  # an InstallError is a StateError

@@ -143,25 +143,15 @@ class RoomGateway:
 
     # -- building ---------------------------------------------------------------------------------
     def _build(self, s: Any, cam: Any, bed_cal: Any, baseline: Any, model: Any) -> None:
-        b = s.bed
-        self.bed_shape = BedShape(b.centre_x, b.centre_y, b.length_m, b.width_m,
-                                  math.radians(b.theta_deg))  # fmt: skip
+        self.bed_shape = bed_shape(s)
         grid = GridSpec(s.camera.floor_width_m, s.camera.floor_depth_m, s.camera.cell_m)
         self.perception = RoomPerception(cam.calibration, grid, cam.reference, cam.markers,
                                          keep_out=[_bed_corners(self.bed_shape)])  # fmt: skip
-        self.planner = PlanWorker(
-            PathKeeper(GridFrame(s.camera.cell_m), s.planning.robot_radius_m, s.planning.margin_m)
-        )
+        self.planner = make_planner(s)
         self.bed_cal = bed_cal
         self.tracker = BedTracker(model, s.bed.sample_rate_hz, baseline)
-        m = s.mission
-        co = Coordinator(calm_s=m.calm_s, replan_s=m.replan_s,
-                         dispatch_on_onset=m.dispatch_on_onset,
-                         onset_confidence=m.onset_confidence, confirm_s=m.confirm_s)  # fmt: skip
-        restored = self.state.read_json(MISSION_FILE)
-        self.core = RoomCore(ServicePoints.from_settings(s), co, self.bed_shape,
-                             s.camera.fix_max_age_s, s.planning.revalidate_s,
-                             s.planning.max_speed_mps, restored)  # fmt: skip
+        self.restored = self.state.read_json(MISSION_FILE)
+        self.core = make_core(s, self.restored)
         # the watchers ([web], [mqtt], [record], [foxglove]): they see the core's boundary
         self.taps = Taps(extras.build(getattr(s, "extras", {}), self), self.log, self.clock)
         if self.taps:
@@ -273,7 +263,7 @@ class RoomGateway:
                 self.reactor.run_in_thread(self._perceive, frame.image, frame.t,
                                            on_done=self._perceived, on_error=self._percept_failed,
                                            name="perception")  # fmt: skip
-        return eventtime + CAMERA_POLL_S
+        return max(eventtime, self.clock()) + CAMERA_POLL_S  # a late poll never catches up
 
     def _perceive(self, image: np.ndarray, t: float) -> Any:  # a worker thread
         t0 = time.perf_counter()
@@ -374,8 +364,11 @@ class RoomGateway:
         self.paths.poll(now)
         self._flush()
         self._status(now)
-        # the heartbeat on its due time, not on the next 50 ms tick after it
-        return min(eventtime + TICK_S, self.core.next_deadline())
+        # the heartbeat on its due time, not on the next 50 ms tick after it; a tick more than a
+        # period late (the first: its due time is the reactor's NOW, 0.0) starts again from now,
+        # never a burst of catch-up ticks
+        nxt = eventtime + TICK_S if eventtime + TICK_S > now else now + TICK_S
+        return min(nxt, self.core.next_deadline())
 
     def _status(self, now: float) -> None:
         st = self.svc.status
@@ -477,6 +470,27 @@ class RoomGateway:
         self.core.start(self.clock())
         self._flush()
         return self.svc.run()
+
+
+def make_planner(s: Any) -> PlanWorker:
+    """The plans as the settings describe them (the gateway's worker, and a replay's)."""
+    p = s.planning
+    return PlanWorker(PathKeeper(GridFrame(s.camera.cell_m), p.robot_radius_m, p.margin_m))
+
+
+def bed_shape(s: Any) -> BedShape:
+    b = s.bed
+    return BedShape(b.centre_x, b.centre_y, b.length_m, b.width_m, math.radians(b.theta_deg))
+
+
+def make_core(s: Any, restored: dict | None) -> RoomCore:
+    """The room core as the settings describe it (the gateway's, and a replay's)."""
+    m = s.mission
+    co = Coordinator(calm_s=m.calm_s, replan_s=m.replan_s,
+                     dispatch_on_onset=m.dispatch_on_onset,
+                     onset_confidence=m.onset_confidence, confirm_s=m.confirm_s)  # fmt: skip
+    return RoomCore(ServicePoints.from_settings(s), co, bed_shape(s), s.camera.fix_max_age_s,
+                    s.planning.revalidate_s, s.planning.max_speed_mps, restored)  # fmt: skip
 
 
 def _bed_corners(b: BedShape) -> list[tuple[float, float]]:

@@ -1,0 +1,131 @@
+"""The room core's boundary as JSON, losslessly: what a recording keeps of every call into
+RoomCore and of every drain(), so that a replay can feed a fresh core the very same values.
+
+JSON alone would lose what the core is given: a tuple would come back a list, a numpy array or
+scalar a list or a float, a dataclass a dict, an infinity would not be JSON at all.  So those are
+tagged objects:
+
+    {"$tuple": [...]}                            a tuple
+    {"$float": "inf" | "-inf" | "nan"}           a non-finite float
+    {"$bytes": "<base64>"}                       bytes
+    {"$ndarray": {"dtype": "bool", "shape": [h, w], "packed": true, "data": "<base64>"}}
+    {"$scalar": {"dtype": "float64", "value": 1.5}}   a numpy scalar
+    {"$dataclass": "BedEvent", "fields": {...}}  one of the types in DATACLASSES
+    {"$dict": [[key, value], ...]}               a dict whose keys are not all plain strings
+
+A float is written by Python's repr, which reads back to the same double.  Bool arrays are packed
+8 cells to a byte (the obstacle map: 50 000 cells in 6 kB).  Only the dataclasses named here are
+built back (a recording is input: it never names a class to import).
+"""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from host.pose.events import BedEvent
+from host.room.app import Command, Log, PlanGoal, PlanResult, PlanUpdate, Send, SendPath
+
+
+class BoundaryError(ValueError):
+    """A value the codec cannot carry (on encode) or a document it does not know (on decode)."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+DATACLASSES: dict[str, type] = {
+    c.__name__: c
+    for c in (BedEvent, PlanResult, Send, Command, SendPath, PlanGoal, PlanUpdate, Log)
+}
+_TAGS = ("$tuple", "$float", "$bytes", "$ndarray", "$scalar", "$dataclass", "$dict")
+
+
+def encode(v: Any) -> Any:
+    """A JSON-able document for v (see the module doc)."""
+    if v is None or isinstance(v, (bool, str)):
+        return v
+    if isinstance(v, np.generic):  # before int/float: np.float64 is a float
+        item = v.item()
+        return {"$scalar": {"dtype": v.dtype.str, "value": encode(item)}}
+    if isinstance(v, int):
+        return v
+    if isinstance(v, float):
+        return v if math.isfinite(v) else {"$float": repr(v)}
+    if isinstance(v, tuple):
+        return {"$tuple": [encode(x) for x in v]}
+    if isinstance(v, list):
+        return [encode(x) for x in v]
+    if isinstance(v, dict):
+        if all(isinstance(k, str) and not k.startswith("$") for k in v):
+            return {k: encode(x) for k, x in v.items()}
+        return {"$dict": [[encode(k), encode(x)] for k, x in v.items()]}
+    if isinstance(v, (bytes, bytearray)):
+        return {"$bytes": base64.b64encode(bytes(v)).decode()}
+    if isinstance(v, np.ndarray):
+        return {"$ndarray": _array(v)}
+    if dataclasses.is_dataclass(v) and type(v).__name__ in DATACLASSES:
+        fields = {f.name: encode(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        return {"$dataclass": type(v).__name__, "fields": fields}
+    raise BoundaryError(f"cannot record a {type(v).__name__} ({v!r:.60}) at the core's boundary")
+
+
+def _array(a: np.ndarray) -> dict:
+    if a.dtype == object:
+        raise BoundaryError("cannot record an object array at the core's boundary")
+    a = np.ascontiguousarray(a)
+    if a.dtype == np.bool_:
+        data, packed = np.packbits(a.ravel()).tobytes(), True
+    else:
+        data, packed = a.tobytes(), False
+    return {"dtype": a.dtype.str, "shape": list(a.shape), "packed": packed,
+            "data": base64.b64encode(data).decode()}  # fmt: skip
+
+
+def decode(d: Any) -> Any:
+    """The value encode() was given."""
+    if isinstance(d, list):
+        return [decode(x) for x in d]
+    if not isinstance(d, dict):
+        return d
+    tag = next((k for k in d if k in _TAGS), None)
+    if tag is None:
+        return {k: decode(x) for k, x in d.items()}
+    body = d[tag]
+    try:
+        if tag == "$tuple":
+            return tuple(decode(x) for x in body)
+        if tag == "$float":
+            return float(body)
+        if tag == "$bytes":
+            return base64.b64decode(body)
+        if tag == "$scalar":
+            return np.dtype(body["dtype"]).type(decode(body["value"]))
+        if tag == "$dict":
+            return {decode(k): decode(x) for k, x in body}
+        if tag == "$ndarray":
+            return _unarray(body)
+        cls = DATACLASSES.get(body)
+        if cls is None:
+            raise BoundaryError(f"unknown type {body!r} in the recording: a newer nightstand?")
+        return cls(**{k: decode(x) for k, x in d["fields"].items()})
+    except (KeyError, TypeError, ValueError) as e:
+        if isinstance(e, BoundaryError):
+            raise
+        raise BoundaryError(f"a damaged {tag} in the recording: {e!r}") from None
+
+
+def _unarray(b: dict) -> np.ndarray:
+    dtype, shape = np.dtype(b["dtype"]), tuple(b["shape"])
+    raw = base64.b64decode(b["data"])
+    n = math.prod(shape)
+    if b["packed"]:
+        flat = np.unpackbits(np.frombuffer(raw, np.uint8), count=n).astype(bool)
+    else:
+        flat = np.frombuffer(raw, dtype, count=n).copy()
+    return flat.reshape(shape)
