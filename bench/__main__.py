@@ -234,6 +234,12 @@ def _room_loop() -> None:
     room_loop.main()
 
 
+def _record() -> None:
+    from bench import record
+
+    record.main()
+
+
 SECTIONS = {
     "protocol": protocol_bench,
     "radio": _radio,
@@ -243,6 +249,7 @@ SECTIONS = {
     "mpy_robot": _mpy_robot,
     "reactor": _reactor,
     "room_loop": _room_loop,
+    "record": _record,
 }
 
 

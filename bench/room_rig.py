@@ -70,11 +70,11 @@ def make_config(home: Any, folder: Path, extra: str = "") -> Path:
 class Gateway:
     """`nightstand room run` as a subprocess, as a user starts it; its JSON log lines."""
 
-    def __init__(self, cfg: Path) -> None:
+    def __init__(self, cfg: Path, args: tuple[str, ...] = ()) -> None:
         self.cfg = cfg
         self.log_path = cfg.parent / f"room-{time.time_ns()}.stderr"
         self._err = open(self.log_path, "w")
-        self.proc = subprocess.Popen([EXE, "room", "run", "--config", str(cfg)], cwd=ROOT,
+        self.proc = subprocess.Popen([EXE, "room", "run", "--config", str(cfg), *args], cwd=ROOT,
                                      stdout=subprocess.DEVNULL, stderr=self._err)  # fmt: skip
 
     def events(self, name: str | None = None) -> list[dict]:

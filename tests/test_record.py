@@ -33,16 +33,9 @@ from host.room.tap_thread import ThreadedTap
 QUIET = 'name = "quiet"\nseed = 3\nduration_s = 900\n[[person.timeline]]\nat = 0\ndo = "lie"\n'
 
 
-class RecordingGateway(Gateway):
+def recording_gateway(cfg: Path, record: Path) -> Gateway:
     """`nightstand room run --config CFG --record FILE` as a user starts it."""
-
-    def __init__(self, cfg: Path, record: Path) -> None:
-        self.cfg = cfg
-        self.log_path = cfg.parent / f"room-{time.time_ns()}.stderr"
-        self._err = open(self.log_path, "w")  # noqa: SIM115 (closed by stop/kill)
-        self.proc = subprocess.Popen([EXE, "room", "run", "--config", str(cfg), "--record",
-                                      str(record)], cwd=ROOT, stdout=subprocess.DEVNULL,
-                                     stderr=self._err)  # fmt: skip
+    return Gateway(cfg, ("--record", str(record)))
 
 
 @pytest.fixture(scope="module")
@@ -57,26 +50,24 @@ def night(tmp_path_factory) -> dict:
         cfg = make_config(home, d / "room", "\n[record]\npath = \"unused.mcap\"\n"
                           "frame_interval_s = 0.5\njpeg_quality = 60\n")  # fmt: skip
         robot = RobotRadio(home, d / "room" / "radio.key")
-        gw = RecordingGateway(cfg, rec)
+        gw = recording_gateway(cfg, rec)
         try:
             robot.run_until(lambda: any(e.get("name") == "lying" for e in gw.events("bed")),
                             40, "the bed tracker to see the person lying")  # fmt: skip
             t_sit = time.monotonic()
             home.world.do_now("sit_up")
             robot.run_until(lambda: robot.paths_since(t_sit), 20, "a path after the sit-up")
-            robot.run_until(lambda: time.monotonic() > t_sit + 6, 10, "a few revalidations")
+            robot.run_until(lambda: time.monotonic() > t_sit + 4, 10, "a few revalidations")
             gw.proc.terminate()
             robot.run_until(lambda: gw.proc.poll() is not None, 15, "the gateway to exit")
             assert gw.proc.returncode == 0, gw.log_path.read_text()[-2000:]
             events = gw.events()
             # the same path again: a new file beside it, never the old one overwritten
-            again = RecordingGateway(cfg, rec)
+            again = recording_gateway(cfg, rec)
             robot.run_until(lambda: any(e.get("event") == "recording" for e in again.events()),
                             30, "the second gateway recording")  # fmt: skip
             second = next(e for e in again.events() if e.get("event") == "recording")["path"]
             robot.run_until(lambda: Path(second).stat().st_size > 20_000, 20, "a chunk or two")
-            t_chunk = time.monotonic()
-            robot.run_until(lambda: time.monotonic() > t_chunk + 1.5, 5, "the next chunk")
             again.kill()
         finally:
             gw.stop()
@@ -123,10 +114,14 @@ def test_the_recording_is_a_valid_mcap_foxglove_opens(night: dict) -> None:
     assert any(m["name"] == "ROBOT_POSE" for m in msgs["/radio/rx"])
     loads = msgs["/bed/loads"]
     assert len(loads) > 100 and 40 < loads[-1]["total_kg"] < 150  # the person in bed
-    assert msgs["/core/input"][0]["method"] == "start"
+    calls = [c for m in msgs["/core"] for c in m["calls"]]
+    assert calls[0]["call"] == "start" and {"tick", "camera", "drain"} <= {c["call"] for c in calls}
     # one global order across the boundary's channels: what the replay feeds back
-    seqs = [m["seq"] for t in ("/core/input", "/core/output", "/bed/loads") for m in msgs[t]]
+    seqs = [c["seq"] for c in calls] + [m["seq"] for m in loads]
     assert len(set(seqs)) == len(seqs)
+    # the obstacle map goes in with every frame, written out only when it changed
+    maps = [c["args"]["$tuple"][2]["$ndarray"] for c in calls if c["call"] == "camera"]
+    assert sum("same" in m for m in maps) > len(maps) / 2
 
 
 def _replay(*args: str) -> subprocess.CompletedProcess:
@@ -181,7 +176,7 @@ def test_a_killed_recording_reads_up_to_its_last_chunk(night: dict, capsys) -> N
     rec = read(str(second))
     assert not rec.complete
     topics = {t for t, *_ in rec.messages}
-    assert {"/core/input", "/core/output", "/bed/loads", "/camera/image"} <= topics
+    assert {"/core", "/bed/loads", "/camera/image"} <= topics
     p = _replay_here(capsys, str(second))
     assert "was not closed" in p.stdout and p.returncode == 0, p.stdout + p.stderr
 
@@ -230,6 +225,24 @@ def test_the_boundary_codec_is_lossless() -> None:
 def test_schemas_are_named_for_foxglove() -> None:
     for name in ("foxglove.Grid", "foxglove.SceneUpdate", "foxglove.CompressedImage"):
         assert name in SCHEMAS and name in TOPICS.values()
+
+
+def test_the_templates_record_and_foxglove_sections_load(tmp_path: Path) -> None:
+    """Uncommented, the template's [record] and [foxglove] are what the gateway reads."""
+    from host.config import loads
+    from host.gateway.settings import read_room
+    from host.gateway.templates import ROOM_TOML
+
+    text = ROOM_TOML
+    for head in ("[record]", "[foxglove]"):
+        block = text[text.index("# " + head) :].split("\n\n", 1)[0]
+        text = text.replace(block, "\n".join(line[2:] for line in block.splitlines()))
+    cfg = loads(text, str(tmp_path / "room.toml"), str(tmp_path))
+    s = read_room(cfg)
+    cfg.check_unused()
+    rec, fox = s.extras["record"], s.extras["foxglove"]
+    assert rec.path.startswith(str(tmp_path)) and "%Y" in rec.path and rec.jpeg_quality == 75
+    assert (fox.host, fox.port) == ("127.0.0.1", 8765)
 
 
 def test_the_tap_thread_drops_frames_not_decisions() -> None:

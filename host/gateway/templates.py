@@ -92,6 +92,23 @@ onset_confidence = 0.5     # ... when the bed is at least this sure
 confirm_s = 10.0           # an onset with no sit-up this long after: the robot is called back
 calm_s = 5.0               # back in bed and still this long before a held trip goes on
 replan_s = 2.0             # a blocked trip tries a new plan this often
+
+# Recording the night for `nightstand room replay` and Foxglove/Lichtblick (what the gateway saw
+# and decided, and why).  `nightstand room run --record FILE.mcap` records with these settings.
+# [record]
+# path = "state/recordings/room-%Y%m%d-%H%M%S.mcap"  # strftime fields; never overwritten
+# frame_interval_s = 1.0   # one camera frame (JPEG) kept every this often; 0: every frame
+# jpeg_quality = 75        # 10..100
+# frame_scale = 0.5        # the frames at this share of their size (0.5: 320x240)
+
+# The room live in Foxglove or Lichtblick (Open connection -> ws://127.0.0.1:8765).  Read-only,
+# and without authentication: any other host needs allow_remote = true (or use ssh -L 8765:...).
+# [foxglove]
+# host = "127.0.0.1"
+# port = 8765
+# frame_interval_s = 0.2   # camera frames sent at most this often
+# jpeg_quality = 70
+# frame_scale = 1.0
 """
 
 ROBOT_TOML = """\

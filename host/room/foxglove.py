@@ -28,7 +28,7 @@ from host import logs
 from host.config import ConfigError
 from host.room.schemas import TOPICS, schema_bytes
 from host.room.tap_thread import ThreadedTap
-from host.room.views import RoomView, roadmap_segments, to_json
+from host.room.views import RoomView, encode_jpeg, roadmap_segments, to_json
 
 LIVE_TOPICS = tuple(t for t in TOPICS if not t.startswith("/core/"))
 STATUS_EVERY_S = 0.25
@@ -41,6 +41,7 @@ class FoxgloveSettings:
     port: int = 8765  # 0: any free port (the log line "foxglove_server" says which)
     frame_interval_s: float = 0.2
     jpeg_quality: int = 70
+    frame_scale: float = 1.0  # the frames' share of their size
     allow_remote: bool = False
 
 
@@ -50,6 +51,7 @@ def read_settings(sec: Any) -> FoxgloveSettings:
         port=sec.getint("port", 8765, minval=0, maxval=65535),
         frame_interval_s=sec.getfloat("frame_interval_s", 0.2, minval=0.0, maxval=3600.0),
         jpeg_quality=sec.getint("jpeg_quality", 70, minval=10, maxval=100),
+        frame_scale=sec.getfloat("frame_scale", 1.0, minval=0.1, maxval=1.0),
         allow_remote=sec.getboolean("allow_remote", False),
     )
     if not _loopback(s.host) and not s.allow_remote:
@@ -107,8 +109,8 @@ class FoxgloveTap(ThreadedTap):
         self._layout_at = time.monotonic()
         self.start_thread()
         logs.event(self.log, "foxglove_server", reason="the room served live to Foxglove",
-                   url=f"ws://{self.settings.host}:{self.server.port()}",
-                   port=self.server.port())  # fmt: skip
+                   url=f"ws://{self.settings.host}:{self.server.port}",
+                   port=self.server.port)  # fmt: skip
 
     def frame(self, t: float, image: np.ndarray) -> None:
         if t - self._frame_at >= self.settings.frame_interval_s:
@@ -148,13 +150,10 @@ class FoxgloveTap(ThreadedTap):
         if kind == "frame":
             if not self.channels["/camera/image"].has_sinks():
                 return  # nobody watching: no JPEG
-            import cv2
-
             t, image = args
-            q = [cv2.IMWRITE_JPEG_QUALITY, self.settings.jpeg_quality]
-            ok, jpeg = cv2.imencode(".jpg", image, q)
-            if ok:
-                v.frame(t, jpeg.tobytes())
+            jpeg = encode_jpeg(image, self.settings.frame_scale, self.settings.jpeg_quality)
+            if jpeg is not None:
+                v.frame(t, jpeg)
         elif kind == "bed_sample":
             v.bed_sample(seq, *args)
         else:

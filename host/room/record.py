@@ -26,7 +26,7 @@ import numpy as np
 from host import logs
 from host.room.schemas import SCHEMAS, TOPICS, schema_bytes
 from host.room.tap_thread import ThreadedTap
-from host.room.views import RoomView, roadmap_segments, to_json
+from host.room.views import RoomView, encode_jpeg, roadmap_segments, to_json
 
 FLUSH_S = 1.0  # a chunk at least this often: what a SIGKILL may lose
 STATUS_EVERY_S = 0.25  # the status screen's sections are queued at most this often
@@ -40,6 +40,7 @@ class RecordSettings:
     path: str  # may hold strftime fields: room-%Y%m%d-%H%M%S.mcap
     frame_interval_s: float = 1.0  # one camera frame kept every this often (0: every frame)
     jpeg_quality: int = 75
+    frame_scale: float = 0.5  # frames kept at this share of their size (half: 320x240)
 
 
 def read_settings(sec: Any) -> RecordSettings:
@@ -47,13 +48,15 @@ def read_settings(sec: Any) -> RecordSettings:
         path=sec.getpath("path"),
         frame_interval_s=sec.getfloat("frame_interval_s", 1.0, minval=0.0, maxval=3600.0),
         jpeg_quality=sec.getint("jpeg_quality", 75, minval=10, maxval=100),
+        frame_scale=sec.getfloat("frame_scale", 0.5, minval=0.1, maxval=1.0),
     )
 
 
 def with_path(path: str, settings: RecordSettings | None) -> RecordSettings:
     """`--record FILE`: the config's [record] settings (or the defaults) with this path."""
     s = settings or RecordSettings(path)
-    return RecordSettings(os.path.abspath(path), s.frame_interval_s, s.jpeg_quality)
+    return RecordSettings(os.path.abspath(path), s.frame_interval_s, s.jpeg_quality,
+                          s.frame_scale)  # fmt: skip
 
 
 def make_tap(settings: RecordSettings, gateway: Any) -> RecordTap:
@@ -153,16 +156,13 @@ class RecordTap(ThreadedTap):
         self.messages += 1
 
     def handle(self, seq: int, kind: str, args: tuple) -> None:
-        import cv2
-
         self._cur_seq = seq
         v = self.view
         if kind == "frame":
             t, image = args
-            q = [cv2.IMWRITE_JPEG_QUALITY, self.settings.jpeg_quality]
-            ok, jpeg = cv2.imencode(".jpg", image, q)
-            if ok:
-                v.frame(t, jpeg.tobytes())
+            jpeg = encode_jpeg(image, self.settings.frame_scale, self.settings.jpeg_quality)
+            if jpeg is not None:
+                v.frame(t, jpeg)
         elif kind == "bed_sample":
             v.bed_sample(seq, *args)
         elif kind == "core_input":
@@ -173,12 +173,15 @@ class RecordTap(ThreadedTap):
             getattr(v, kind)(*args)
 
     def idle(self, now: float) -> None:
+        self.view.flush_core()
         if now - self._flushed >= FLUSH_S:
             self._flushed = now
             self.writer.flush()
 
     def finish(self) -> None:
         try:
+            if self.failed is None and self.view is not None:
+                self.view.flush_core()
             self.writer.finish()
         finally:
             self._file.close()

@@ -2,12 +2,12 @@
 and where they differ from what was recorded: "why did it go at 3 am" as a command.
 
 A fresh RoomCore (host/room/gateway.py make_core, from the recorded settings, or --config's) is
-fed the recorded inputs (/core/input) in the loop's order with their recorded `now`; a fresh
+fed the recorded inputs (/core) in the loop's order with their recorded `now`; a fresh
 BedTracker (the recorded pose model and lying baseline, or --bed-model's) is fed the recorded bed
 samples (/bed/loads), and its events go to the core where the gateway's did, so a changed model
 changes the decisions; a plan the core asks for is planned again (make_planner) on the map the
 core holds, when the recording's plan came back.  At every drain the recording holds
-(/core/output) the replayed core is drained and the two compared, item by item, losslessly
+the replayed core is drained and the two compared, item by item, losslessly
 (host/room/boundary.py).  The planner's running time is the only thing taken as recorded.
 
 Exit status 0: every output the same; 1: a difference (the first, with its time and both sides,
@@ -30,7 +30,6 @@ import numpy as np
 
 from host.room import boundary
 from host.room.record import FORMAT, META
-from host.room.schemas import BOUNDARY_TOPICS
 
 
 class ReplayError(ValueError):
@@ -138,26 +137,28 @@ class Replay:
 
     def run(self, rec: Recording) -> Report:
         rep = self.report
-        for topic, _, msg in sorted(rec.decoded(*BOUNDARY_TOPICS), key=lambda m: m[2]["seq"]):
-            now = msg["now"]
-            if topic == "/bed/loads":
+        dec = boundary.Decoder()  # in the recording's order: an array may be "the same as #n"
+        steps = [(m["seq"], "bed", m) for _, _, m in rec.decoded("/bed/loads")]
+        steps += [(c["seq"], "core", c) for _, _, m in rec.decoded("/core") for c in m["calls"]]
+        for _, kind, m in sorted(steps, key=lambda s: s[0]):
+            now = m["now"]
+            if kind == "bed":
                 rep.bed_samples += 1
-                for ev in self.tracker.feed(msg["t"], np.asarray(msg["kg"], float)):
+                for ev in self.tracker.feed(m["t"], np.asarray(m["kg"], float)):
                     rep.bed_events += 1
                     self.core.bed_event(ev, now)
-            elif topic == "/core/input":
+            elif m["call"] != "drain":
                 rep.inputs += 1
-                self._input(msg["seq"], msg["method"], boundary.decode(msg["args"]), now)
+                self._input(m["seq"], m["call"], dec.decode(m["args"]), now)
             else:
                 rep.drains += 1
-                out = self._drain()
-                recorded = msg["items"]
-                replayed = [boundary.encode(o) for o in out]
+                recorded = [boundary.encode(o) for o in dec.decode(m["args"])]
+                replayed = [boundary.encode(o) for o in self._drain()]
                 if replayed != recorded:
-                    rep.differences.append(Difference(msg["seq"], now, "outputs", recorded,
+                    rep.differences.append(Difference(m["seq"], now, "outputs", recorded,
                                                       replayed))  # fmt: skip
         left = [boundary.encode(o) for o in self._drain()]
-        if left:
+        if left and rec.complete:  # cut short, the last drains were lost, not different
             rep.differences.append(Difference(-1, math.nan, "after the end", [], left))
         return rep
 

@@ -5,8 +5,8 @@ The map, the scene and the camera use Foxglove's well-known schemas by name (fox
 foxglove.SceneUpdate, foxglove.CompressedImage, foxglove.Log), so Foxglove and Lichtblick draw
 them in their 3D, Image and Log panels; bytes are base64 strings and times {sec, nsec}, as those
 tools read JSON.  The gateway's own records (nightstand.*) are plain objects a Plot or Raw
-Messages panel shows.  The core's boundary (/core/input, /core/output) holds host/room/boundary.py
-documents: what `nightstand room replay` feeds a fresh core.
+Messages panel shows.  The core's boundary (/core) holds host/room/boundary.py documents: what
+`nightstand room replay` feeds a fresh core.
 """
 
 from __future__ import annotations
@@ -139,12 +139,14 @@ SCHEMAS: dict[str, dict] = {
         }
     ),  # fmt: skip
     "nightstand.Status": _obj({"timestamp": TIME, "sections": _obj({})}),
-    "nightstand.CoreInput": _obj(
-        {"timestamp": TIME, "seq": _INT, "now": _NUM, "method": _STR, "args": _ANY}
-    ),  # fmt: skip
-    "nightstand.CoreOutput": _obj(
-        {"timestamp": TIME, "seq": _INT, "now": _NUM, "items": _arr(_ANY)}
-    ),  # fmt: skip
+    # calls into the core ("call": the method, "args": its arguments) and its drains ("call":
+    # "drain", "args": what it returned), a batch a message, each with its place in the order
+    "nightstand.CoreCalls": _obj(
+        {
+            "timestamp": TIME,
+            "calls": _arr(_obj({"seq": _INT, "now": _NUM, "call": _STR, "args": _ANY})),
+        }
+    ),
 }
 
 # topic -> schema name; one definition for the recorder, the replay and the live server
@@ -161,10 +163,9 @@ TOPICS: dict[str, str] = {
     "/plan": "nightstand.Plan",
     "/radio/rx": "nightstand.RadioEvent",
     "/status": "nightstand.Status",
-    "/core/input": "nightstand.CoreInput",
-    "/core/output": "nightstand.CoreOutput",
+    "/core": "nightstand.CoreCalls",
 }
-BOUNDARY_TOPICS = ("/core/input", "/core/output", "/bed/loads")  # what a replay reads
+BOUNDARY_TOPICS = ("/core", "/bed/loads")  # what a replay reads
 
 
 def schema_bytes(name: str) -> bytes:

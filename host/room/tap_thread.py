@@ -20,7 +20,7 @@ from host.room.taps import RoomTap
 
 QUEUE_MAX = 50_000
 FRAMES_MAX = 4
-IDLE_S = 0.25  # the thread's idle() is called at least this often
+BATCH_S = 0.1  # the thread takes the queue this often; idle() after each batch
 
 
 class ThreadedTap(RoomTap):
@@ -57,7 +57,8 @@ class ThreadedTap(RoomTap):
             self._seq += 1
             self._q.append((self._seq, kind, args))
             self._frames += frame
-            self._cv.notify()
+            # no notify: the thread takes what is queued every BATCH_S (one wake-up for the
+            # hundred calls a second, not one each)
 
     def close(self, timeout: float = 5.0) -> None:
         """Let the thread finish what is queued (at most `timeout`), then finish()."""
@@ -77,7 +78,7 @@ class ThreadedTap(RoomTap):
         raise NotImplementedError
 
     def idle(self, now: float) -> None:
-        """Between batches, at least every IDLE_S (on the thread): flush, say."""
+        """After each batch, every BATCH_S (on the thread): flush, say."""
 
     def finish(self) -> None:
         """After the last item (on the thread): close files, servers."""
@@ -92,8 +93,8 @@ class ThreadedTap(RoomTap):
         try:
             while True:
                 with self._cv:
-                    if not self._q and not self._closing:
-                        self._cv.wait(IDLE_S)
+                    if not self._closing:
+                        self._cv.wait(BATCH_S)
                     batch = list(self._q)
                     self._q.clear()
                     self._frames = 0

@@ -27,6 +27,7 @@ FOX_LEVEL = {10: 1, 20: 2, 30: 3, 40: 4, 50: 5}  # foxglove.Log levels
 STATUS_EVERY_S = 1.0
 ROBOT_HALF_M = 0.26  # the P3-AT's footprint, drawn round the camera's fix
 BLOCKED = 100  # the map's value for a blocked cell (0: free)
+SCENE_EVERY_S = 0.2  # the robot and the person as scene entities at most this often
 
 
 def stamp(wall: float) -> dict:
@@ -91,6 +92,18 @@ def to_json(msg: dict) -> bytes:
     return json.dumps(msg, separators=(",", ":"), default=_plain).encode()
 
 
+def encode_jpeg(image: np.ndarray, scale: float, quality: int) -> bytes | None:
+    """A camera frame as the topics carry it: scaled (INTER_AREA), JPEG."""
+    import cv2
+
+    if scale < 1.0:
+        h, w = image.shape[:2]
+        size = (max(1, round(w * scale)), max(1, round(h * scale)))
+        image = cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+    ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return jpeg.tobytes() if ok else None
+
+
 def roadmap_segments(keeper: Any) -> np.ndarray | None:
     """The planner's roadmap as (N, 2, 2) segments in metres, or None before the first plan.
     Called on the loop between plan jobs (the keeper is the worker's only while a job runs)."""
@@ -117,7 +130,12 @@ class RoomView:
         self.map_refresh_s = map_refresh_s  # sent again, unchanged: a viewer that seeks finds one
         self._map_at = -math.inf
         self._map: np.ndarray | None = None
+        self._map_checked = -math.inf
+        self._scene_at = -math.inf
         self._last: dict[str, tuple[float, Any]] = {}
+        self._encoder = boundary.Encoder()
+        self._calls: list[dict] = []
+        self._calls_now = 0.0
 
     def _out(self, topic: str, now: float, msg: dict) -> None:
         wall = now + self.offset
@@ -156,6 +174,10 @@ class RoomView:
         if robot is not None:
             x, y, th, conf = (float(v) for v in robot)
             self._out("/robot/pose", t, {"x": x, "y": y, "theta": th, "confidence": conf})
+        scene = now - self._scene_at >= SCENE_EVERY_S
+        if scene:
+            self._scene_at = now
+        if robot is not None and scene:
             h = ROBOT_HALF_M
             entities.append(_entity(ts, "robot", cubes=[{
                 "pose": _pose(x, y, 0.15, th), "size": {"x": 2 * h, "y": 2 * h, "z": 0.3},
@@ -163,13 +185,14 @@ class RoomView:
                 "pose": _pose(x, y, 0.32, th), "shaft_length": 0.3, "shaft_diameter": 0.05,
                 "head_length": 0.12, "head_diameter": 0.12,
                 "color": _color(1.0, 0.3, 0.1)}]))  # fmt: skip
-        if person is not None:
+        if person is not None and scene:
             entities.append(_entity(ts, "person", spheres=[{
                 "pose": _pose(person[0], person[1], 0.9), "size": {"x": 0.4, "y": 0.4, "z": 1.7},
                 "color": _color(0.9, 0.2, 0.6, 0.6)}]))  # fmt: skip
         if entities:
             self._out("/scene", t, {"deletions": [], "entities": entities})
-        if blocked is not None and now - self._map_at >= self.map_interval_s:
+        if blocked is not None and now - self._map_checked >= self.map_interval_s:
+            self._map_checked = now
             stale = now - self._map_at >= self.map_refresh_s
             if stale or self._map is None or not np.array_equal(self._map, blocked):
                 self._map, self._map_at = blocked, now
@@ -260,9 +283,18 @@ class RoomView:
 
     # -- the core's boundary (recorded, for the replay) ------------------------------------------
     def core_input(self, seq: int, method: str, args: tuple, now: float) -> None:
-        self._out("/core/input", now, {"seq": seq, "now": now, "method": method,
-                                       "args": boundary.encode(args)})  # fmt: skip
+        self._calls.append({"seq": seq, "now": now, "call": method,
+                            "args": self._encoder.encode(args)})  # fmt: skip
+        self._calls_now = now
 
     def core_output(self, seq: int, items: list, now: float) -> None:
-        self._out("/core/output", now, {"seq": seq, "now": now,
-                                        "items": [boundary.encode(o) for o in items]})  # fmt: skip
+        self._calls.append({"seq": seq, "now": now, "call": "drain",
+                            "args": [self._encoder.encode(o) for o in items]})  # fmt: skip
+        self._calls_now = now
+
+    def flush_core(self) -> None:
+        """The calls since the last flush as one /core message (the tap's batch: fewer, larger
+        messages cost the recorder less than one for each of the 50 calls a second)."""
+        if self._calls:
+            calls, self._calls = self._calls, []
+            self._out("/core", self._calls_now, {"calls": calls})
