@@ -5,8 +5,9 @@ the person lying in bed, the robot's side on the radio.  The gateway is started 
 alternately without and with `--record FILE.mcap` (the [record] defaults: one JPEG a second,
 the core's boundary at every call), and its process CPU time (user + system, /proc) is taken over
 the same window of each run, after a warm-up.  The budget: recording adds at most 10 % of the
-gateway's CPU, per second and per frame perceived (a loaded machine perceives fewer).  Also shown: the frames the gateway perceived per second (the load it is under),
-the file's growth, and the camera frames the recorder dropped.
+gateway's CPU, per second and per frame perceived (a loaded machine perceives fewer).  Also
+shown: the frames perceived per second (the load it is under), the file's growth, and the camera
+frames the recorder dropped.
 """
 
 from __future__ import annotations
