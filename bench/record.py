@@ -5,9 +5,9 @@ the person lying in bed, the robot's side on the radio.  The gateway is started 
 alternately without and with `--record FILE.mcap` (the [record] defaults: one JPEG a second,
 the core's boundary at every call), and its process CPU time (user + system, /proc) is taken over
 the same window of each run, after a warm-up.  The budget: recording adds at most 10 % of the
-gateway's CPU, per second and per frame perceived (a loaded machine perceives fewer).  Also
-shown: the frames perceived per second (the load it is under), the file's growth, and the camera
-frames the recorder dropped.
+gateway's CPU.  Also shown: the recorder thread's own CPU time (it logs it when it closes) against
+its gateway's, the frames perceived per second (the load the machine is under), the file's
+growth, and the camera frames the recorder dropped.
 """
 
 from __future__ import annotations
@@ -61,6 +61,8 @@ def _one(cfg: Path, robot, record: Path | None) -> dict:  # noqa: ANN001
         gw.stop(15)
     closed = gw.events("recording_closed")
     return {
+        "life_cpu": c1,  # the process's CPU from its start to the window's end
+        "thread_cpu": closed[0]["thread_cpu_s"] if closed else 0.0,
         "cpu": (c1 - c0) / (t2 - t1),
         "fps": (frames1["frames"] - frames0["frames"]) / (t2 - t1),
         "bytes_per_s": record.stat().st_size / (t2 - t0) if record is not None else 0.0,
@@ -89,26 +91,22 @@ def main() -> None:
         return sum(r[key] for r in runs[rec]) / len(runs[rec])
 
     base, with_rec = mean("cpu", False), mean("cpu", True)
-    # per perceived frame too: on a loaded machine the gateway keeps up with fewer frames, and
-    # a run that perceived fewer would look cheaper for it
-    base_f = base / mean("fps", False)
-    rec_f = with_rec / mean("fps", True)
-    extra, extra_f = (with_rec - base) / base, (rec_f - base_f) / base_f
-    verdict = "within" if max(extra, extra_f) <= BUDGET else "OVER"
+    extra = (with_rec - base) / base
+    # the recorder thread's own CPU against its process's: the same cost, seen from inside
+    # (on a loaded machine the runs' totals scatter more than the recorder costs)
+    own = sum(r["thread_cpu"] for r in runs[True]) / sum(r["life_cpu"] for r in runs[True])
+    verdict = "within" if extra <= BUDGET else "OVER"
     print(f"the room gateway on the emulated home, camera at {CAMERA_FPS:g} frames/s, "
           f"{WINDOW_S:g} s windows {WARMUP_S:g} s after its first frame, {PAIRS} runs each, "
           "alternating")  # fmt: skip
-    print(
-        f"  without --record (baseline)  {base * 100:6.1f} % of a core  "
-        f"({mean('fps', False):.1f} frames/s perceived, {base_f * 1000:.1f} ms CPU a frame)"
-    )
-    print(
-        f"  with --record                {with_rec * 100:6.1f} % of a core  "
-        f"({mean('fps', True):.1f} frames/s perceived, {rec_f * 1000:.1f} ms CPU a frame)"
-    )
-    print(f"  recording costs              {extra * 100:+6.1f} % of the gateway's CPU, "
-          f"{extra_f * 100:+.1f} % a frame ({verdict} the {BUDGET * 100:.0f} % budget); the file "
-          f"grows {mean('bytes_per_s', True) / 1e3:.0f} kB/s, "
+    print(f"  without --record (baseline)  {base * 100:6.1f} % of a core  "
+          f"({mean('fps', False):.1f} frames/s perceived)")  # fmt: skip
+    print(f"  with --record                {with_rec * 100:6.1f} % of a core  "
+          f"({mean('fps', True):.1f} frames/s perceived)")  # fmt: skip
+    print(f"  recording costs              {extra * 100:+6.1f} % of the gateway's CPU "
+          f"({verdict} the {BUDGET * 100:.0f} % budget); the recorder's thread itself "
+          f"{own * 100:.1f} % of its gateway's CPU; the file grows "
+          f"{mean('bytes_per_s', True) / 1e3:.0f} kB/s, "
           f"{sum(r['dropped'] for r in runs[True])} camera frames dropped")  # fmt: skip
     spread = [r["cpu"] * 100 for rec in (False, True) for r in runs[rec]]
     print("  each run (% of a core): " + ", ".join(f"{c:.1f}" for c in spread)

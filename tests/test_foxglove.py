@@ -116,3 +116,17 @@ def test_foxglove_beyond_localhost_must_be_said() -> None:
     read_room(typo)
     with pytest.raises(ConfigError, match="foxglove.prot.*allowed there: .*port"):
         typo.check_unused()  # as `room check` and `room run` do
+
+
+def test_a_port_in_use_is_one_clear_error() -> None:
+    import logging
+    import socket
+
+    from host.room.foxglove import FoxgloveSettings, FoxgloveTap
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        with pytest.raises(OSError, match=rf"\[foxglove\] cannot serve on 127.0.0.1:{port}"):
+            FoxgloveTap(FoxgloveSettings(port=port), logging.getLogger("test"))

@@ -91,8 +91,13 @@ class FoxgloveTap(ThreadedTap):
             schema = foxglove.Schema(name=name, encoding="jsonschema", data=schema_bytes(name))
             self.channels[topic] = foxglove.Channel(topic, schema=schema, message_encoding="json",
                                                     context=self.context)  # fmt: skip
-        self.server = foxglove.start_server(name="nightstand room gateway", host=settings.host,
-                                            port=settings.port, context=self.context)  # fmt: skip
+        try:
+            self.server = foxglove.start_server(name="nightstand room gateway",
+                                                host=settings.host, port=settings.port,
+                                                context=self.context)  # fmt: skip
+        except RuntimeError as e:  # the SDK's FoxgloveError: a port in use, say
+            raise OSError(f"[foxglove] cannot serve on {settings.host}:{settings.port} ({e}): "
+                          "another port, or stop what holds it") from None  # fmt: skip
         self.view: RoomView | None = None
         self.gateway: Any = None
         self._frame_at = -1e18

@@ -186,8 +186,8 @@ class RecordTap(ThreadedTap):
         finally:
             self._file.close()
         logs.event(self.log, "recording_closed", reason=self.failed or "the gateway stopped",
-                   path=self.path, messages=self.messages,
-                   frames_dropped=self.frames_dropped)  # fmt: skip
+                   path=self.path, messages=self.messages, frames_dropped=self.frames_dropped,
+                   thread_cpu_s=round(self.thread_cpu_s, 3))  # fmt: skip
 
 
 def describe_start(gateway: Any, offset: float) -> dict[str, str]:

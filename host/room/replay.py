@@ -202,7 +202,8 @@ def describe(doc: Any) -> str:
     if name in ("Send", "Command"):
         return f"{name} {o.name} {o.fields}"
     if name == "SendPath":
-        return f"SendPath trip {o.seq}: {len(o.points)} points to {np.round(o.points[-1], 3)}"
+        end = np.round(o.points[-1], 3) if len(o.points) else "nowhere"
+        return f"SendPath trip {o.seq}: {len(o.points)} points to {end}"
     if name == "PlanGoal":
         return f"PlanGoal trip {o.seq}: {np.round(o.start, 3)} -> {np.round(o.goal, 3)}"
     if name == "PlanUpdate":

@@ -37,6 +37,7 @@ class ThreadedTap(RoomTap):
         self.frames_dropped = 0
         self.items = 0
         self.failed: str | None = None
+        self.thread_cpu_s = 0.0  # the thread's own CPU time, at its end (what the tap cost)
         self._thread = threading.Thread(target=self._run, name=f"tap-{self.name}", daemon=True)
 
     # -- the loop's side --------------------------------------------------------------------------
@@ -111,6 +112,7 @@ class ThreadedTap(RoomTap):
             self._fail(repr(e))
         finally:
             try:
+                self.thread_cpu_s = time.thread_time()
                 self.finish()
             except Exception as e:
                 self._fail(f"finishing: {e!r}")

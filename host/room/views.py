@@ -27,7 +27,7 @@ FOX_LEVEL = {10: 1, 20: 2, 30: 3, 40: 4, 50: 5}  # foxglove.Log levels
 STATUS_EVERY_S = 1.0
 ROBOT_HALF_M = 0.26  # the P3-AT's footprint, drawn round the camera's fix
 BLOCKED = 100  # the map's value for a blocked cell (0: free)
-SCENE_EVERY_S = 0.2  # the robot and the person as scene entities at most this often
+SCENE_EVERY_S = 0.2  # the robot's fix and the person (scene, time series) at most this often
 
 
 def stamp(wall: float) -> dict:
@@ -171,13 +171,12 @@ class RoomView:
                   person: tuple | None, now: float) -> None:  # fmt: skip
         ts = stamp(t + self.offset)
         entities = []
-        if robot is not None:
-            x, y, th, conf = (float(v) for v in robot)
-            self._out("/robot/pose", t, {"x": x, "y": y, "theta": th, "confidence": conf})
         scene = now - self._scene_at >= SCENE_EVERY_S
         if scene:
             self._scene_at = now
         if robot is not None and scene:
+            x, y, th, conf = (float(v) for v in robot)
+            self._out("/robot/pose", t, {"x": x, "y": y, "theta": th, "confidence": conf})
             h = ROBOT_HALF_M
             entities.append(_entity(ts, "robot", cubes=[{
                 "pose": _pose(x, y, 0.15, th), "size": {"x": 2 * h, "y": 2 * h, "z": 0.3},
