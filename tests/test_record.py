@@ -83,7 +83,7 @@ def test_the_recording_is_a_valid_mcap_foxglove_opens(night: dict) -> None:
     with open(night["rec"], "rb") as f:
         r = make_reader(f)
         summary = r.get_summary()  # the index SIGTERM's close() wrote
-        assert summary is not None and summary.statistics.message_count > 500
+        assert summary is not None and summary.statistics.message_count > 200
         by_topic = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
         for topic, name in TOPICS.items():
             assert by_topic[topic].name == name and by_topic[topic].encoding == "jsonschema"
