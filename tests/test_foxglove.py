@@ -22,6 +22,7 @@ from host.config import ConfigError, loads
 from host.gateway.settings import read_room
 from host.gateway.templates import ROOM_TOML
 from host.room.foxglove import LIVE_TOPICS
+from host.room.replay import read
 
 QUIET = 'name = "quiet"\nseed = 3\nduration_s = 900\n[[person.timeline]]\nat = 0\ndo = "lie"\n'
 # The Foxglove WebSocket protocol: foxglove.websocket.v1, named foxglove.sdk.v1 by foxglove-sdk's
@@ -41,7 +42,9 @@ def test_a_foxglove_client_sees_the_room_live(tmp_path: Path) -> None:
 
     (tmp_path / "quiet.toml").write_text(QUIET)
     with Home(str(tmp_path / "quiet.toml")) as home:
-        cfg = make_config(home, tmp_path / "room", "\n[foxglove]\nport = 0\n")
+        # recording at the same time: the two taps each on their own thread and SDK context
+        cfg = make_config(home, tmp_path / "room",
+                          '\n[foxglove]\nport = 0\n\n[record]\npath = "night.mcap"\n')  # fmt: skip
         robot = RobotRadio(home, tmp_path / "room" / "radio.key")
         gw = Gateway(cfg)
         try:
@@ -104,6 +107,8 @@ def test_a_foxglove_client_sees_the_room_live(tmp_path: Path) -> None:
     ids = {e["id"] for _, s in got["/scene"] for e in s["entities"]}
     assert ids & {"robot", "bed", "place/base"}, ids
     assert got["/mission"][-1][1]["state"] == "AT_BASE"
+    rec = read(str(tmp_path / "room" / "night.mcap"))
+    assert rec.complete and {t for t, *_ in rec.messages} >= {"/core", "/bed/loads", "/map"}
 
 
 def test_foxglove_beyond_localhost_must_be_said() -> None:

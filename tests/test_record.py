@@ -168,6 +168,9 @@ def test_replay_with_a_changed_bed_model_shows_the_difference(night: dict, capsy
         line.startswith("  replayed: ") for line in lines[k + 2 :]
     )
     assert "pose model " + str(changed) in p.stdout
+    gone = _replay_here(capsys, str(night["rec"]), "--bed-model", str(night["dir"] / "no.json"))
+    assert gone.returncode == 2 and len(gone.stderr.strip().splitlines()) == 1, gone.stderr
+    assert "no.json" in gone.stderr and "cannot read model" in gone.stderr
 
 
 def test_a_killed_recording_reads_up_to_its_last_chunk(night: dict, capsys) -> None:

@@ -287,8 +287,12 @@ def main(path: str, config: str | None = None, bed_model: str | None = None,
     except (ReplayError, ConfigError, boundary.BoundaryError) as e:
         print(f"nightstand room replay: {e.reason}", file=sys.stderr)
         return 2
-    except (ValueError, KeyError) as e:  # a model that is not one, metadata that is damaged
-        print(f"nightstand room replay: {path}: {e}", file=sys.stderr)
+    except KeyError as e:
+        print(f"nightstand room replay: {path}: its {META} metadata has no {e}: a recording "
+              "from another version?", file=sys.stderr)  # fmt: skip
+        return 2
+    except ValueError as e:  # a pose model that is not one (its path in the message)
+        print(f"nightstand room replay: {e}", file=sys.stderr)
         return 2
     print(render(rec, rep, model_from, show))
     return 1 if rep.differences else 0
