@@ -51,6 +51,7 @@ def night(tmp_path_factory) -> dict:
                           "frame_interval_s = 0.5\njpeg_quality = 60\n")  # fmt: skip
         robot = RobotRadio(home, d / "room" / "radio.key")
         gw = recording_gateway(cfg, rec)
+        again = None
         try:
             robot.run_until(lambda: any(e.get("name") == "lying" for e in gw.events("bed")),
                             40, "the bed tracker to see the person lying")  # fmt: skip
@@ -71,6 +72,8 @@ def night(tmp_path_factory) -> dict:
             again.kill()
         finally:
             gw.stop()
+            if again is not None and again.proc.poll() is None:
+                again.kill()
             robot.close()
     return {"rec": rec, "events": events, "second": Path(second), "dir": d, "cfg": cfg}
 
