@@ -257,6 +257,12 @@ def _web() -> None:
     web.main()
 
 
+def _record() -> None:
+    from bench import record
+
+    record.main()
+
+
 SECTIONS = {
     "protocol": protocol_bench,
     "radio": _radio,
@@ -268,6 +274,7 @@ SECTIONS = {
     "room_loop": _room_loop,
     "mqtt": _mqtt,
     "web": _web,
+    "record": _record,
 }
 
 
