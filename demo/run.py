@@ -343,7 +343,8 @@ class Night:
             goal = rec.get("goal")
             if ev == "plan" and isinstance(goal, list) and len(goal) == 2:
                 self._goal = (str(rec.get("target", "")), (float(goal[0]), float(goal[1])))
-            self.say(f"{t:6.1f}  room: {ev} {json.dumps(keep)}")
+            shown = {k: v for k, v in keep.items() if k != "points"}  # drawn in room.png
+            self.say(f"{t:6.1f}  room: {ev} {json.dumps(shown)}")
         elif ev in ("safety_stop", "nightstand", "arrived", "bed", "error"):
             self.say(f"{t:6.1f}  {rec['source']}: {ev} {json.dumps(keep)}")
 

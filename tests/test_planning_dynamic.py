@@ -130,3 +130,93 @@ def test_remaining_starts_at_the_robot() -> None:
     pts = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
     rest = remaining(pts, (1.0, 0.1))
     assert np.allclose(rest, [[1.0, 0.1], [1.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
+
+
+# -- the robot a little inside its margin, and at the goal -----------------------------------------
+def box_room() -> np.ndarray:
+    """6 m x 4 m, walls round it, a low box whose top edge is 0.30 m below the line y = 2 m."""
+    b = room()
+    b[int(1.5 / CELL) : int(2.5 / CELL), int(2.5 / CELL) : int(3.5 / CELL)] = False  # no table
+    b[int(1.0 / CELL) : int(1.7 / CELL), int(2.5 / CELL) : int(3.5 / CELL)] = True
+    return b
+
+
+def box_keeper() -> PathKeeper:
+    """The straight path along y = 2 m passes the box with 0.30 m to spare (the robot needs
+    0.25 m: radius 0.20 + margin 0.05)."""
+    k = PathKeeper(FRAME, robot_radius=0.2, margin=0.05)
+    k.set_map(box_room())
+    u = k.set_goal((1.0, 2.0), (5.0, 2.0))
+    assert u.path.found and len(u.path.points) == 2
+    return k
+
+
+def _clearance_at(k: PathKeeper, xy: tuple[float, float]) -> float:
+    assert k.planner is not None
+    c = FRAME.cell_of(xy)
+    return float(k.planner.roadmap.clearance[c[1] + 1, c[0] + 1]) * CELL
+
+
+def test_a_robot_a_little_inside_its_margin_keeps_its_path() -> None:
+    """Tracking takes the robot a few centimetres wide on a corner: inside the margin, clear of
+    its body.  The path ahead still keeps the clearance: no replan (before, "blocked", and a
+    plan from inside the margin that found no start)."""
+    k = box_keeper()
+    here = (3.0, 1.93)  # 7 cm off the path, towards the box
+    assert 0.2 <= _clearance_at(k, here) < 0.25
+    u = k.update(box_room(), position=here)
+    assert not u.changed and u.reason == "kept"
+
+
+def test_a_robot_in_its_margin_off_its_path_is_replanned_from_where_it_is() -> None:
+    """The path ahead blocked while the robot is inside its margin: the new path begins where
+    the robot is and leaves the margin first (it used to be "no path" until the obstacle went)."""
+    k = box_keeper()
+    here = (3.0, 1.93)
+    blocked = box_room()
+    blocked[int(1.8 / CELL) : int(2.2 / CELL), int(4.2 / CELL) : int(4.6 / CELL)] = True
+    u = k.update(blocked, position=here)
+    assert u.changed and u.reason == "blocked"
+    assert u.path.found, u.path.message
+    assert np.allclose(u.path.points[0], here)
+    assert k.planner is not None and k.planner.is_clear(u.path.points[1:])
+
+
+def test_a_robot_inside_its_body_clearance_is_not_kept_going() -> None:
+    """Closer than its own radius to the box (a bumper on it): the path is not kept, and no
+    plan starts there."""
+    k = box_keeper()
+    here = (3.0, 1.86)
+    assert _clearance_at(k, here) < 0.2
+    u = k.update(box_room(), position=here)
+    assert u.changed and u.reason == "no path"
+    assert "from an obstacle" in u.path.message
+
+
+@pytest.mark.parametrize("off", [0.0, 0.004, 0.03, 0.08])
+def test_no_shorter_path_for_a_robot_at_its_goal(off: float) -> None:
+    """A robot finishing its trip (short of its goal, or turning to its heading there) is not
+    sent a "shorter" path of next to no length, map after map."""
+    k = keeper()
+    goal = k.goal
+    assert goal is not None
+    here = (goal[0] - off, goal[1])
+    for _ in range(3):
+        u = k.update(room(), position=here)
+        assert not u.changed and u.reason == "kept", u.reason
+
+
+def test_a_shorter_way_must_also_save_a_robots_width(monkeypatch) -> None:
+    """15 % of a short remainder is a few centimetres: not worth a new path."""
+    k = keeper()
+    real_plan = RoomPlanner.plan
+    here = (4.5, 2.0)  # a metre before the goal, on the straight
+    left = float(np.hypot(*np.diff(remaining(k.path.points, here), axis=0).T).sum())
+
+    def shorter(self, start, goal):
+        p = real_plan(self, start, goal)
+        return dataclasses.replace(p, length=left * 0.8)  # 20 % but 0.2 m shorter
+
+    monkeypatch.setattr(RoomPlanner, "plan", shorter)
+    u = k.update(room(), position=here)
+    assert not u.changed and u.reason == "kept"

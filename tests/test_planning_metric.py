@@ -6,7 +6,11 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
 
+from host.planning import escape
 from host.planning.grid import GridFrame
 from host.planning.gridsearch import astar
 from host.planning.metric import RoomPlanner
@@ -128,3 +132,121 @@ def test_a_reported_gap_is_always_narrower_than_the_robot() -> None:
             cell = FRAME.cell_of((path.gap.x, path.gap.y))
             assert not b[cell[1], cell[0]]
     assert reported >= 3
+
+
+# -- a start inside the margin: the way out first -------------------------------------------------
+def _clearance_at(planner: RoomPlanner, xy: tuple[float, float]) -> float:
+    c = FRAME.cell_of(xy)
+    return float(planner.roadmap.clearance[c[1] + 1, c[0] + 1]) * CELL
+
+
+def _lead_and_rest(planner: RoomPlanner, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The path split where it first keeps the full clearance to the end."""
+    for k in range(len(pts)):
+        if planner.is_clear(pts[k:]):
+            return pts[: k + 1], pts[k:]
+    raise AssertionError(f"no part of the path keeps the clearance: {pts.tolist()}")
+
+
+def test_a_start_inside_the_margin_leaves_it_first() -> None:
+    """The robot a little too close to the bed (tracking, a fix off by a few cm): the path starts
+    where it is, climbs straight out of the margin, and keeps the full clearance from there."""
+    planner = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05)
+    start = (1.97, 3.1)  # 0.37 m from the bed's foot: inside 0.40, clear of the body's 0.35
+    assert 0.35 <= _clearance_at(planner, start) < 0.40
+    path = planner.plan(start, (0.6, 1.0))
+    assert path.found, path.message
+    assert np.allclose(path.points[0], start) and np.allclose(path.points[-1], (0.6, 1.0))
+    lead, rest = _lead_and_rest(planner, path.points)
+    assert len(lead) == 2  # one straight segment out
+    out = lead[-1]
+    assert _clearance_at(planner, tuple(out)) >= 0.40 - 1e-9
+    assert lead[-1][0] > start[0]  # away from the bed, which is on the start's -x side
+    assert np.hypot(*(out - np.asarray(start))) <= 0.06  # the margin's width, about
+    assert planner.is_clear(rest)
+    # the clearance said is the least along the whole path: the start's own, inside the margin
+    assert 0.35 <= path.clearance < 0.40
+    assert path.length == pytest.approx(float(np.hypot(*np.diff(path.points, axis=0).T).sum()))
+
+
+def test_a_start_inside_the_robots_body_is_still_refused() -> None:
+    planner = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05)
+    path = planner.plan((1.9, 3.1), (0.6, 1.0))  # 0.30 m from the bed: the bumper is in it
+    assert not path.found
+    want = (
+        r"no path: the start \(1\.90, 3\.10\) is 0\.(29|30|31) m from an obstacle, "
+        r"the robot needs 0\.40 m"
+    )
+    assert re.fullmatch(want, path.message), path.message
+
+
+def test_a_goal_inside_the_margin_is_still_refused() -> None:
+    """Only a start escapes: the robot is there already.  A goal must be a proper place."""
+    planner = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05)
+    path = planner.plan((0.6, 1.0), (1.97, 3.1))
+    assert not path.found
+    assert path.message.startswith("no path: the goal (1.97, 3.10) is 0.3"), path.message
+
+
+def test_a_pocket_with_no_way_out_of_the_margin_says_so() -> None:
+    """A niche as wide as the body plus 2 cm: inside the margin everywhere, so no climb leads
+    out of it, and the answer says that rather than naming a gap."""
+    b = np.zeros((100, 150), dtype=bool)
+    b[:5], b[-5:], b[:, :5], b[:, -5:] = True, True, True, True
+    b[20:80, 5:60] = True  # a block, with the niche cut into it, open on the room's side
+    b[40:60, 30:60] = False  # 20 cells = 0.40 m wide, 30 cells deep
+    planner = RoomPlanner(b, FRAME, robot_radius=0.18, margin=0.05)
+    start = (40 * CELL, 50 * CELL)  # deep in the niche, half way across: 0.20 m each side
+    assert 0.18 <= _clearance_at(planner, start) < 0.23
+    path = planner.plan(start, (2.5, 1.0))
+    assert not path.found
+    assert path.message.endswith("and no way out of its margin from there"), path.message
+
+
+@given(seed=st.integers(0, 2**32 - 1))
+@settings(max_examples=60, deadline=None)
+def test_starts_in_the_margin_escape_and_starts_in_the_body_never_do(seed: int) -> None:
+    """Random rooms and robots, starts drawn from the margin and from inside the body: a start
+    in the body is always refused; one in the margin is refused only when no climb leads out of
+    the margin, and otherwise (its way out in the goal's free region) it is planned: from the
+    start itself, never closer than the body to anything, out of the margin within a short
+    way, and with the full clearance after."""
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(60, 120, size=2)
+    b = np.zeros((h, w), dtype=bool)
+    b[0], b[-1], b[:, 0], b[:, -1] = True, True, True, True
+    for _ in range(rng.integers(2, 7)):
+        y, x = rng.integers(0, h), rng.integers(0, w)
+        b[y : y + rng.integers(3, 30), x : x + rng.integers(3, 30)] = True
+    radius, margin = float(rng.uniform(0.1, 0.3)), float(rng.uniform(0.03, 0.1))
+    planner = RoomPlanner(b, FRAME, robot_radius=radius, margin=margin)
+    padded = planner.roadmap.clearance
+    clear = padded[1:-1, 1:-1] * CELL
+    in_margin = np.argwhere((clear >= radius) & (clear < radius + margin) & ~b)
+    in_body = np.argwhere((clear < radius) & ~b)
+    region, _ = ndimage.label(planner.roadmap.free[1:-1, 1:-1])  # 4-connected: surely joined
+    goals = np.argwhere(region > 0)
+    if not len(goals):
+        return
+    gr, gc = goals[rng.integers(len(goals))]
+    goal = ((gc + 0.5) * CELL, (gr + 0.5) * CELL)
+    for r, c in in_body[rng.permutation(len(in_body))[:5]]:
+        start = ((c + rng.uniform(0.05, 0.95)) * CELL, (r + rng.uniform(0.05, 0.95)) * CELL)
+        assert not planner.plan(start, goal).found
+    for r, c in in_margin[rng.permutation(len(in_margin))[:8]]:
+        start = ((c + rng.uniform(0.05, 0.95)) * CELL, (r + rng.uniform(0.05, 0.95)) * CELL)
+        need = planner.grid.required
+        out = escape.climb(padded, (r + 1, c + 1), need, radius / CELL, 10**6)
+        if out is not None and region[out[-1][0] - 1, out[-1][1] - 1] != region[gr, gc]:
+            continue  # another free region: its no-path answer is test_a_reported_gap's
+        path = planner.plan(start, goal)
+        if not path.found:  # no climb out at all, or a long one (the planner's is short)
+            assert path.message.endswith("no way out of its margin from there"), path.message
+            assert out is None or len(out) > 5
+            continue
+        assert np.allclose(path.points[0], start)
+        lead, rest = _lead_and_rest(planner, path.points)
+        assert planner.clearance_units(FRAME.to_units(lead)) * CELL >= radius - 1e-9
+        assert planner.is_clear(rest)
+        # the climb is at most the margin's width over a cell's diagonal each step, and some
+        assert float(np.hypot(*np.diff(lead, axis=0).T).sum()) <= 2 * margin + 6 * CELL

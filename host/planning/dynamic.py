@@ -5,10 +5,18 @@ milliseconds either way) and the part of the current path still ahead of the rob
 against it.  The robot switches to a new path only when
 
 - the current one is blocked (or no longer keeps the robot's clearance), or
-- the new one is at least `switch_gain` (15 %) shorter than what is left of the current one.
+- the new one is at least `switch_gain` (15 %) and `MIN_SAVING_M` shorter than what is left of
+  the current one, and the robot is not already at the goal (within `AT_GOAL_M`).
 
 The hysteresis is what stops flip-flopping: two routes of similar length, nudged back and forth
-by camera noise, never make the robot turn round.
+by camera noise, never make the robot turn round; and a robot finishing its trip (a few
+centimetres short of the goal, or turning to its heading there) is not sent a "shorter" path of
+no length at all.
+
+"Keeps the robot's clearance" is the path's: its radius plus the margin.  The robot itself may be
+a little inside that margin (the margin is there for tracking, and a path hugs it on every
+corner): the way back onto the path from where it is, at most `MAX_LEAD_M` long, needs only the
+robot's body to clear; everything after it needs the full clearance.
 """
 
 from __future__ import annotations
@@ -22,6 +30,9 @@ from .metric import MetricPath, RoomPlanner
 from .sight import polyline_length
 
 SWITCH_GAIN = 0.15
+MIN_SAVING_M = 0.3  # a shorter way must save at least this much as well (a robot's width)
+AT_GOAL_M = 0.10  # this near the goal the trip is ending: no switch for a shorter way
+MAX_LEAD_M = 0.15  # the longest way back onto the path that may lie inside the margin
 
 
 @dataclass(frozen=True)
@@ -71,15 +82,36 @@ class PathKeeper:
             return self.set_goal(position or self._start(), self.goal)
         here = position if position is not None else self._start()
         ahead = remaining(self.path.points, here)
-        fresh = self.planner.plan(here, self.goal)
-        if not self.planner.is_clear(ahead):
-            self.path = fresh
-            return Update(fresh, True, "blocked" if fresh.found else "no path")
+        if not self._keeps_clear(ahead):
+            self.path = self.planner.plan(here, self.goal)
+            return Update(self.path, True, "blocked" if self.path.found else "no path")
+        if np.hypot(here[0] - self.goal[0], here[1] - self.goal[1]) <= AT_GOAL_M:
+            return Update(self.path, False, "kept")
         left = polyline_length(ahead)
-        if fresh.found and fresh.length <= (1.0 - self.switch_gain) * left:
+        fresh = self.planner.plan(here, self.goal)
+        saving = left - fresh.length
+        if fresh.found and saving >= max(self.switch_gain * left, MIN_SAVING_M):
             self.path = fresh
             return Update(fresh, True, "shorter")
         return Update(self.path, False, "kept")
+
+    def _keeps_clear(self, ahead: np.ndarray) -> bool:
+        """The path ahead keeps the robot's clearance, but for a short way onto it from inside
+        the margin that clears the robot's body (see the module doc)."""
+        pl = self.planner
+        assert pl is not None
+        if pl.is_clear(ahead):
+            return True
+        for k in range(1, len(ahead) - 1):
+            if pl.is_clear(ahead[k:]):
+                break
+        else:
+            k = len(ahead) - 1  # only the robot's own place and the path's last point
+        lead = ahead[: k + 1]
+        if polyline_length(lead) > MAX_LEAD_M:
+            return False
+        body = pl.clearance_units(self.frame.to_units(lead)) * self.frame.cell_size
+        return body >= self.robot_radius
 
     def _start(self) -> tuple[float, float]:
         assert self.path is not None

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import diagnose
+from . import diagnose, escape
 from .grid import GridFrame
 from .planner import GridPath, GridPlanner
 from .sight import polyline_length
@@ -50,6 +50,7 @@ class RoomPlanner:
         """`blocked`: bool grid [row, column], True where an obstacle is (walls, furniture)."""
         self.frame = frame
         self.blocked = np.asarray(blocked, dtype=bool)
+        self.radius = robot_radius  # metres: closer than this to an obstacle is a collision
         self.needed = robot_radius + margin  # metres from the robot's centre to any obstacle
         self.grid = GridPlanner(~self.blocked, required=self.needed / frame.cell_size)
 
@@ -63,19 +64,36 @@ class RoomPlanner:
         return self.grid.roadmap
 
     def plan(self, start: tuple[float, float], goal: tuple[float, float]) -> MetricPath:
+        """A start inside the margin but clear of the robot's body (tracking, a fix a little off)
+        begins with the way out of the margin (escape.py); inside the body it is refused."""
         cs, cg = self.frame.cell_of(start), self.frame.cell_of(goal)
+        way_out: list[tuple[int, int]] = []  # padded (row, column) cells, the start's first
         for name, xy, cell in (("start", start, cs), ("goal", goal, cg)):
-            problem = self._where_problem(name, xy, cell)
+            problem = self._where_problem(name, xy, cell, way_out if name == "start" else None)
             if problem:
                 return MetricPath(False, message=problem)
+        if way_out:
+            cs = (way_out[-1][1] - 1, way_out[-1][0] - 1)  # the first cell of full clearance
         res = self.grid.plan(cs, cg)
         if not res.found:
             return self._no_path(cs, cg, res)
         # Start and goal themselves, not their cell centres (each is within half a cell).
         pts = res.points.copy()
-        pts[0], pts[-1] = self.frame.to_units(start), self.frame.to_units(goal)
-        if not self.is_clear_units(pts):
-            pts = res.points  # the exact end points cut a corner: keep the centres
+        if way_out:
+            pts[-1] = self.frame.to_units(goal)
+            if not self.is_clear_units(pts):
+                pts = res.points
+            # Straight out when the body clears that segment, else cell by cell up the climb.
+            here = self.frame.to_units(start)[None, :]
+            body = self.radius / self.frame.cell_size
+            if self.clearance_units(np.concatenate([here, pts[:1]])) < body:
+                centres = np.array([(c - 0.5, r - 0.5) for r, c in way_out[1:-1]]).reshape(-1, 2)
+                here = np.concatenate([here, centres])
+            pts = np.concatenate([here, pts])
+        else:
+            pts[0], pts[-1] = self.frame.to_units(start), self.frame.to_units(goal)
+            if not self.is_clear_units(pts):
+                pts = res.points  # the exact end points cut a corner: keep the centres
         world = self.frame.to_world(pts)
         return MetricPath(
             True, world, polyline_length(world), self.clearance_units(pts) * self.frame.cell_size
@@ -102,18 +120,33 @@ class RoomPlanner:
 
     # -- explaining failures --------------------------------------------------------------------
 
-    def _where_problem(self, name: str, xy: tuple[float, float], cell: tuple[int, int]) -> str:
+    def _where_problem(self, name: str, xy: tuple[float, float], cell: tuple[int, int],
+                       way_out: list[tuple[int, int]] | None = None) -> str:  # fmt: skip
+        """Why a start or goal cannot be planned from ("" when it can).  Given `way_out` (the
+        start's), a point inside the margin but clear of the body is no problem: the climb out
+        of the margin goes into `way_out`."""
         h, w = self.blocked.shape
         if not (0 <= cell[0] < w and 0 <= cell[1] < h):
             return f"no path: the {name} {_fmt(xy)} is outside the map"
         if self.blocked[cell[1], cell[0]]:
             return f"no path: the {name} {_fmt(xy)} is inside an obstacle"
         if not self.grid.cell_free(cell):
-            clear = float(self.roadmap.clearance[cell[1] + 1, cell[0] + 1]) * self.frame.cell_size
-            return (
+            cells = self.roadmap.clearance
+            clear = float(cells[cell[1] + 1, cell[0] + 1]) * self.frame.cell_size
+            problem = (
                 f"no path: the {name} {_fmt(xy)} is {clear:.2f} m from an obstacle, "
                 f"the robot needs {self.needed:.2f} m"
             )
+            if way_out is None or clear < self.radius:
+                return problem  # a goal in the margin, or a start inside the robot's body
+            cs = self.frame.cell_size
+            need, body = self.grid.required, self.radius / cs
+            short = need - float(cells[cell[1] + 1, cell[0] + 1])
+            climbed = escape.climb(cells, (cell[1] + 1, cell[0] + 1), need, body,
+                                   max_steps=int(math.ceil(2 * short)) + 4)  # fmt: skip
+            if climbed is None:
+                return problem + ", and no way out of its margin from there"
+            way_out[:] = climbed
         return ""
 
     def _no_path(self, cs: tuple[int, int], cg: tuple[int, int], res: GridPath) -> MetricPath:

@@ -387,16 +387,17 @@ class RoomCore:
             return
         (r, what), self._plan_info = self._plan_info, None
         self.plans += 1
+        points = np.round(np.asarray(r.points, dtype=float), 2).tolist()  # what the robot got
         if what == "plan":
             self._log("plan", trip.why, path_id=path_id, length_m=round(r.length, 3),
                       clearance_m=round(r.clearance, 3), target=trip.place.name,
                       goal=[round(trip.place.x, 3), round(trip.place.y, 3)],
-                      took_s=round(r.took_s, 4))  # fmt: skip
+                      took_s=round(r.took_s, 4), points=points)  # fmt: skip
         else:
             self.replans += 1
             self._log("replan", r.reason, path_id=path_id, old_path_id=old,
                       length_m=round(r.length, 3), clearance_m=round(r.clearance, 3),
-                      took_s=round(r.took_s, 4))  # fmt: skip
+                      took_s=round(r.took_s, 4), points=points)  # fmt: skip
 
     # -- internals --------------------------------------------------------------------------------
     def _fresh_fix(self, now: float) -> tuple[float, float] | None:
