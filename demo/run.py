@@ -54,7 +54,11 @@ AWAITED = {
     "TO_BASE": "the robot to reach its base",
 }
 GRACE_S = 20.0  # after the scenario's end: the last trip may still be finishing
-MOVED_M = 0.02  # the base has started moving once it is this far from where it stood
+MOVED_M = 0.02  # the base has started moving once it is this far from where it stood ...
+TURNED_RAD = math.radians(3.0)  # ... or has turned this much on the spot (towards its path)
+NEAR_PERSON_M = 1.0  # the robot gateway's speed rule: at most NEAR_SPEED_MPS this near the person
+NEAR_SPEED_MPS = 0.3
+SPEED_WINDOW_S = 1.0  # speeds from the true track over this long (the truth is polled at ~10 Hz)
 ROBOT_RADIUS_M = 0.35  # the P3-AT with its bumpers (for the installer's choice of points)
 ARRIVED_M = 0.15  # a trip's end within this of its goal counts as arrived (the truth)
 LOG_EVENTS = ("mission", "bed", "plan", "replan", "path", "safety_stop", "nightstand", "arrived",
@@ -247,12 +251,14 @@ class Night:
     def __init__(self, ctl: Control, scenario: Any, logs: list[LogTail], say) -> None:  # noqa: ANN001
         self.ctl, self.scenario, self.logs, self.say = ctl, scenario, logs, say
         self.track: list[tuple[float, float, float]] = []
+        self.person_d: list[float] = []  # the robot's distance from the person, per track point
         self.events: list[dict] = []
         self.missions: list[dict] = []  # the room's mission events, in order
         self.plans: list[dict] = []
         self.truth: dict = {}
         self.onset: float | None = None  # scenario t when the person began to sit up
         self.dispatch: float | None = None  # scenario t when the base began to move after it
+        self.driving: float | None = None  # ... and when it had left its place (not only turned)
         self.arrivals: dict[str, tuple[float, float]] = {}  # state -> (t, error m)
         self.wall0 = 0.0  # wall clock at scenario t = 0
         self._state = "AT_BASE"
@@ -260,7 +266,7 @@ class Night:
         self._last_print = -1e9
         self._activity = None
         self._obstacles: set[str] = set()
-        self._pose_at_onset: tuple[float, float] | None = None
+        self._pose_at_onset: tuple[float, float, float] | None = None
         self._goal: tuple[str, tuple[float, float]] | None = None  # the last plan's target
         self.obstacle_sizes: dict[str, dict] = {}
 
@@ -273,30 +279,33 @@ class Night:
         self.truth = tr
         t = tr["t"]
         robot = tr["robot"]
+        person = tr["person"]
         if robot is not None:
             self.track.append((t, robot["x"], robot["y"]))
-        person = tr["person"]
+            self.person_d.append(self._from_person(person, robot["x"], robot["y"]))
         if person["activity"] != self._activity:
             self._activity = person["activity"]
             self._event(t, "truth", "person", activity=person["activity"], pose=person["pose"])
             if person["activity"] == "sit_up" and self.onset is None:
                 self.onset = person["since"]
-                self._pose_at_onset = (robot["x"], robot["y"]) if robot else None
+                self._pose_at_onset = (robot["x"], robot["y"], robot["theta"]) if robot else None
         for name in set(tr["obstacles"]) - self._obstacles:
             o = tr["obstacles"][name]
             self.obstacle_sizes[name] = o
             self._event(t, "truth", "obstacle", name=name, x=o["x"], y=o["y"])
             self.say(f"{t:6.1f}  truth: {name} pushed in at ({o['x']:.2f}, {o['y']:.2f})")
         self._obstacles = set(tr["obstacles"])
-        if (
-            self.dispatch is None
-            and self._pose_at_onset is not None
-            and robot is not None
-            and math.dist(self._pose_at_onset, (robot["x"], robot["y"])) > MOVED_M
-        ):
-            self.dispatch = t
-            self.say(f"{t:6.1f}  truth: the base is moving, {t - self.onset:.2f} s after the "
-                     "sit-up began")  # fmt: skip
+        if self._pose_at_onset is not None and robot is not None and self.driving is None:
+            x0, y0, th0 = self._pose_at_onset
+            moved = math.dist((x0, y0), (robot["x"], robot["y"])) > MOVED_M
+            turned = abs(math.remainder(robot["theta"] - th0, 2 * math.pi)) > TURNED_RAD
+            if self.dispatch is None and (moved or turned):
+                self.dispatch = t
+                how = "driving" if moved else "turning"
+                self.say(f"{t:6.1f}  truth: the base is moving ({how}), {t - self.onset:.2f} s "
+                         "after the sit-up began")  # fmt: skip
+            if moved:
+                self.driving = t
         for log in self.logs:
             for rec in log.read():
                 self._record(rec, t)
@@ -305,6 +314,39 @@ class Night:
             self.say(f"{t:6.1f}  mission {self._state} ({self._why}); robot at "
                      f"({robot['x']:.2f}, {robot['y']:.2f}) true; person {person['pose']}; "
                      f"awaiting {AWAITED.get(self._state, '...')}")  # fmt: skip
+
+    def _from_person(self, person: dict, x: float, y: float) -> float:
+        """From the person: in bed, from the bed's footprint (wherever on it they are)."""
+        if person.get("x") is not None and not person.get("in_bed"):
+            return math.dist((person["x"], person["y"]), (x, y))
+        if person.get("pose") is None:
+            return math.inf
+        return self.scenario.room.bed.rect.distance(x, y)
+
+    def speeds(self, t0: float, t1: float) -> dict[str, float]:
+        """The true track between t0 and t1: its length, average speed, top speed and top speed
+        within NEAR_PERSON_M of the person (each over SPEED_WINDOW_S)."""
+        both = zip(self.track, self.person_d, strict=True)
+        pts = [(p, d) for p, d in both if t0 <= p[0] <= t1]
+        nan = float("nan")
+        if len(pts) < 2 or t1 <= t0:
+            return {"trip_length_m": nan, "trip_avg_speed_mps": nan, "top_speed_mps": nan,
+                    "top_speed_near_person_mps": nan}  # fmt: skip
+        run = [0.0]  # the distance along the track to each point
+        for ((_, xa, ya), _), ((_, xb, yb), _) in zip(pts[:-1], pts[1:], strict=True):
+            run.append(run[-1] + math.hypot(xb - xa, yb - ya))
+        length, top, near, j = run[-1], 0.0, 0.0, 0
+        for i, ((t, _, _), d) in enumerate(pts):
+            while pts[j][0][0] < t - SPEED_WINDOW_S:
+                j += 1
+            tj, dj = pts[j][0][0], pts[j][1]
+            if i > j and t - tj >= 0.6 * SPEED_WINDOW_S:
+                v = (run[i] - run[j]) / (t - tj)
+                top = max(top, v)
+                if max(d, dj) <= NEAR_PERSON_M:
+                    near = max(near, v)
+        return {"trip_length_m": length, "trip_avg_speed_mps": length / (t1 - t0),
+                "top_speed_mps": top, "top_speed_near_person_mps": near}  # fmt: skip
 
     def _event(self, t: float, source: str, event: str, **fields: Any) -> None:
         self.events.append({"t": round(t, 3), "source": source, "event": event, **fields})
@@ -382,6 +424,12 @@ def summarise(night: Night) -> dict[str, Any]:
             if bedside is not None and night.dispatch is not None
             else nan
         ),  # fmt: skip
+        "sat_up_onset_to_driving_s": (
+            night.driving - night.onset if night.driving is not None else nan
+        ),  # fmt: skip
+        # the trip to the bedside, on the true track: from the first turn to the arrival
+        **night.speeds(night.dispatch or nan, bedside[0] if bedside is not None else nan),
+        "near_person_limit_mps": NEAR_SPEED_MPS,
         "collisions": int(tr.get("collisions", -1)),
         "min_clearance_m": tr.get("min_clearance") if tr.get("min_clearance") is not None else nan,
         "near_misses": tr.get("near_misses"),

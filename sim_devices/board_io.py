@@ -6,6 +6,7 @@ tests do not care which backend runs.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -50,6 +51,11 @@ class BoardIO:
 
     def stats(self) -> dict[str, Any]:
         return {}
+
+    def board_time(self) -> float:
+        """Seconds on the board's own clock: real time for an emulator, the simulated time of
+        the firmware on simavr (slower than real time on a busy machine)."""
+        return time.monotonic()
 
     @property
     def failure(self) -> BaseException | None:
@@ -131,6 +137,7 @@ class AvrBoard(BoardIO):
         mcu: str = "atmega328p",
         faults: LinkFaults | None = None,
         seed: int = 0,
+        speed: float = 1.0,  # the firmware's pace against real time (tests slow it down)
     ) -> None:
         from .avr.harness import Harness
         from .relay import FaultyRelay
@@ -138,9 +145,9 @@ class AvrBoard(BoardIO):
         elf = FIRMWARE_BUILD / f"{board}-{mcu}.elf"
         self.relay: FaultyRelay | None = None
         if faults is None:
-            self.h = Harness(board, elf, link=path).start()
+            self.h = Harness(board, elf, link=path, speed=speed).start()
         else:
-            self.h = Harness(board, elf).start()
+            self.h = Harness(board, elf, speed=speed).start()
             self.relay = FaultyRelay(path, self.h.link, faults, seed).start()
         self.path = path
 
@@ -175,6 +182,9 @@ class AvrBoard(BoardIO):
 
     def light(self):
         return float(self.h.get().get("light_duty", 0.0))
+
+    def board_time(self):
+        return float(self.h.get()["time_s"])
 
     def stats(self):
         s = self.h.get()

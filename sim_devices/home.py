@@ -24,6 +24,7 @@ from .camera.render import Renderer, Scene
 from .faults import LinkFaults
 from .faults import parse as parse_faults
 from .nightstand_board import hand_mv, tilt_report
+from .paced_actions import PacedActions
 from .pioneer import PioneerEmulator
 from .threads import join_or_raise
 from .world import scenario as scenarios
@@ -133,9 +134,14 @@ class Home:
         nightstand: BoardIO = self.devices["nightstand"]
         bedsense: BoardIO = self.devices["bedsense"]
         last: tuple | None = None
+        person = PacedActions(self.scenario.nightstand)  # held on the board's own clock
         while not self._drive_stop.wait(DRIVE_PERIOD_S):
             t = self.world.now()
-            actions = {a.do for a in self.scenario.nightstand_actions_at(t)}
+            try:
+                actions = person.at(t, nightstand.board_time)
+            except Exception as e:  # a harness that went away: say so in the stats, go on
+                self.driver_error = repr(e)
+                continue
             tilt = (
                 "left"
                 if "tilt_left" in actions

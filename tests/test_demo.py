@@ -167,7 +167,12 @@ def _holds_the_papers_sequence(summary: dict, text: str) -> None:
     assert summary["min_clearance_m"] > 0.0
     assert summary["arrival_error_m"] < 0.10 and summary["return_error_m"] < 0.10
     assert 0 < summary["sat_up_onset_to_dispatch_s"] < 5.0
+    assert summary["sat_up_onset_to_dispatch_s"] <= summary["sat_up_onset_to_driving_s"] < 6.0
     assert 0 < summary["dispatch_to_arrival_s"] < 30.0
+    # The trip on the true track: it went, and never fast near the person (the robot's rule is
+    # 0.3 m/s within 1 m; measured over 1 s windows of the polled truth, hence the 10 %).
+    assert summary["trip_length_m"] > 1.0 and summary["trip_avg_speed_mps"] > 0.05
+    assert summary["top_speed_near_person_mps"] <= 1.1 * summary["near_person_limit_mps"]
     names = {(e["source"], e["event"]) for e in summary["events"]}
     for want in (("room", "mission"), ("room", "plan"), ("robot", "path"), ("truth", "person")):
         assert want in names, (want, sorted(names))
@@ -181,12 +186,10 @@ def test_demo_runs_the_papers_sequence(tmp_path: Path) -> None:
     assert any(e["source"] == "robot" and e["event"] == "nightstand" for e in summary["events"])
 
 
-@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_demo_with_a_chair_pushed_into_the_way_replans(tmp_path: Path) -> None:
-    """Known to fail today (make soak): the chair is seen and planned round, but a "shorter"
-    replan later takes the robot to 0.38 m of the chair, inside its 0.40 m margin, and a start
-    inside the margin has no path until the chair goes; the door is closed before it arrives."""
+    """The chair pushed in once the robot has driven 0.3 m: seen, the path ahead found blocked,
+    planned round; the robot a little inside its margin on the way (tracking) goes on."""
     summary, text = _run_demo(tmp_path, "--scenario", "chair")
     _holds_the_papers_sequence(summary, text)
     assert summary["replans"] >= 1, text[-4000:]
@@ -198,8 +201,9 @@ def test_demo_with_a_chair_pushed_into_the_way_replans(tmp_path: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_demo_on_the_boards_real_firmware(tmp_path: Path) -> None:
-    """Known to fail today (make soak): the robot reaches the bedside, but no IR touch of the
-    scripted person reaches the firmware's door on simavr in this run, so it never goes home."""
+    """Both boards' firmware on simavr (make soak: two simulated ATmegas want most of a core
+    each, and they fall behind real time on a busy machine; the person's hand is held near the
+    IR sensor until the firmware has seen it for the scripted time, sim_devices/home.py)."""
     images = ROOT / "firmware" / "build"
     if not any(images.rglob("*.elf")):
         pytest.fail("no firmware images: run `make -C firmware images` (the AVR toolchain)")

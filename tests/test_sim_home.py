@@ -184,3 +184,53 @@ def test_a_thread_that_does_not_stop_is_an_error_when_the_home_stops(tmp_path, m
             home.stop()
     finally:
         release.set()
+
+
+def test_a_hand_is_held_near_until_a_slow_firmware_has_seen_it(tmp_path):
+    """The nightstand's firmware on simavr at a quarter of real time (a busy machine): a hand
+    held near the IR sensor for 0.6 s of the night is 0.15 s of the firmware's, under its
+    400 ms dwell, and no touch would happen.  Held until the board's own clock has seen the
+    0.6 s (sim_devices/paced_actions.py), the door opens, once; and a second touch 0.1 s after
+    the first, which the slow board would have merged into it, is a second toggle."""
+    from board_client import Board, avr_elf
+
+    from protocol.wire import messages as M
+    from sim_devices.board_io import AvrBoard
+    from sim_devices.nightstand_board import hand_mv
+    from sim_devices.paced_actions import PacedActions
+    from sim_devices.world.scenario import NightstandAction
+
+    avr_elf("nightstand")  # the ELF, or a failure saying how to build it
+    first = NightstandAction(at=0.5, do="hand_near", duration=0.6)
+    second = NightstandAction(at=1.2, do="hand_near", duration=0.6)
+    board = AvrBoard("nightstand", str(tmp_path / "nightstand"), speed=0.25)
+    client = None
+    try:
+        client = Board(board.path, M.BOARD_KIND_NIGHTSTAND)
+        n = len(client.link.received("DOOR_STATE"))
+
+        def touches() -> list[dict]:
+            return [f for f in client.received("DOOR_STATE", n) if f["cause"] == M.CAUSE_IR_TOUCH]
+
+        def play(near, until) -> None:  # noqa: ANN001
+            t0 = time.monotonic()
+            while not until(time.monotonic() - t0):
+                board.set_ir_mv(hand_mv(near(time.monotonic() - t0)))
+                client.pump(0.02)
+            board.set_ir_mv(hand_mv(False))
+            client.pump(0.3)
+
+        # As the scenario says it, in real time: both touches too short for the slow firmware.
+        play(lambda t: any(a.at <= t < a.at + a.duration for a in (first, second)),
+             lambda t: t > 2.0)  # fmt: skip
+        assert touches() == [], board.stats()["pacing"]
+        # Held on the board's clock (20 s at most, for a very busy machine).
+        person = PacedActions([first, second])
+        play(lambda t: "hand_near" in person.at(t, board.board_time),
+             lambda t: len(touches()) == 2 or t > 20.0)  # fmt: skip
+        want = [M.DOOR_POSITION_OPEN, M.DOOR_POSITION_CLOSED]
+        assert [f["position"] for f in touches()] == want, touches()
+    finally:
+        if client is not None:
+            client.close()
+        board.stop()
