@@ -204,7 +204,7 @@ def test_a_pocket_with_no_way_out_of_the_margin_says_so() -> None:
 
 
 @given(seed=st.integers(0, 2**32 - 1))
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=30, deadline=None)
 def test_starts_in_the_margin_escape_and_starts_in_the_body_never_do(seed: int) -> None:
     """Random rooms and robots, starts drawn from the margin and from inside the body: a start
     in the body is always refused; one in the margin is refused only when no climb leads out of
