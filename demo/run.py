@@ -269,6 +269,7 @@ class Night:
         self._pose_at_onset: tuple[float, float, float] | None = None
         self._goal: tuple[str, tuple[float, float]] | None = None  # the last plan's target
         self.obstacle_sizes: dict[str, dict] = {}
+        self.pacing: dict[str, dict] = {}  # the simavr boards' pace at the end (BACKEND=avr)
 
     def t_of(self, rec: dict) -> float | None:
         w = log_time(rec)
@@ -437,6 +438,7 @@ def summarise(night: Night) -> dict[str, Any]:
         "return_error_m": home[1] if home is not None else nan,
         "plans": len([p for p in night.plans if p.get("event") == "plan"]),
         "replans": len([p for p in night.plans if p.get("event") == "replan"]),
+        "board_pacing": night.pacing,
         "events": night.events,
     }
 
@@ -636,6 +638,13 @@ def main(argv: list[str] | None = None) -> int:
                 break
             time.sleep(0.1)
         night.step()
+        # the firmware's pace against real time (simavr falls behind on a busy machine)
+        try:
+            stats = ctl.get("/stats")
+            night.pacing = {k: v["pacing"] for k, v in stats.items() if isinstance(v, dict)
+                            and "pacing" in v}  # fmt: skip
+        except (OSError, ValueError) as e:  # HTTPError is an OSError: the figures are extras
+            say(f"make demo: the emulated home's /stats did not answer ({e})")
         rc = 0
     except StopIteration:
         rc = 0
