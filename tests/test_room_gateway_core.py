@@ -174,6 +174,20 @@ def test_person_in_bed_is_on_the_side_of_the_pressure() -> None:
     assert (person.fields["x_mm"], person.fields["y_mm"]) == (1000, 3000)  # the +y half
 
 
+def test_person_in_bed_is_where_the_bed_comes_nearest_the_robot() -> None:
+    """The slow zone round the person counts from the bed's edge nearest the robot: sitting up,
+    the person may be on it."""
+    c = core()
+    c.bed_event(BedEvent("in_bed", 0.0, 1.0), 0.0)
+    see(c, 1.0, xy=(1.3, 1.35))  # the right bedside point, 0.45 m below the bed's edge
+    c.tick(1.2)
+    (person,) = [o for o in c.drain() if isinstance(o, Send) and o.name == "PERSON"]
+    assert (person.fields["x_mm"], person.fields["y_mm"]) == (1300, 1800)
+    c.tick(5.0)  # the fix is stale: the middle of their half again
+    (person,) = [o for o in c.drain() if isinstance(o, Send) and o.name == "PERSON"]
+    assert person.fields["y_mm"] in (2200, 2600, 3000)
+
+
 def test_stopped_off_its_path_stops_and_plans_again_after_replan_s() -> None:
     c = core()
     c.start(0.0)

@@ -132,6 +132,14 @@ class BedShape:
         c, s = math.cos(self.theta), math.sin(self.theta)
         return self.cx - s * off, self.cy + c * off
 
+    def nearest(self, x: float, y: float) -> tuple[float, float]:
+        """The point of the bed's footprint nearest (x, y): where a person in it may be closest."""
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        dx, dy = x - self.cx, y - self.cy
+        lx = max(-self.length / 2, min(self.length / 2, c * dx + s * dy))
+        ly = max(-self.width / 2, min(self.width / 2, -s * dx + c * dy))
+        return self.cx + c * lx - s * ly, self.cy + s * lx + c * ly
+
 
 class BedClock:
     """The bed board's sample clock (t_us, u32) as seconds that only go forward.
@@ -477,7 +485,11 @@ class RoomCore:
     def _person(self, now: float) -> dict:
         flags, x, y = 0, 0.0, 0.0
         if self.in_bed:
-            x, y = self.bed.side_centre(self.bed_side)
+            # Sitting up, they may be on the very edge: the robot's slow zone is measured from
+            # the bed's nearest point to it, not from the middle of their half (1.45 m from a
+            # bedside point: the robot would have come at full speed up to the bed).
+            here = self._fresh_fix(now)
+            x, y = self.bed.nearest(*here) if here else self.bed.side_centre(self.bed_side)
             flags = PERSON_KNOWN | PERSON_IN_BED
         elif self.person_xy is not None and now - self.person_xy[0] <= self.fix_max_age_s:
             x, y = self.person_xy[1], self.person_xy[2]
