@@ -12,6 +12,7 @@ import time
 
 import pytest
 
+from host.robot.base import HANDSHAKE, Connected, HandshakeTimeout, Lost, Odometry
 from host.robot.serial_io import BaseSerial
 from sim_devices.faults import LinkFaults
 from sim_devices.pioneer import PioneerEmulator
@@ -29,15 +30,15 @@ def pump(link, seconds, until=None):
             return events
     if until is not None:
         raise AssertionError(
-            f"condition not met within {seconds} s: session {link.session.state}/"
-            f"{link.session.phase}, events {[e[0] for e in events if e[0] != 'odometry']}, "
+            f"condition not met within {seconds} s: session {link.session.state}, "
+            f"events {[e for e in events if not isinstance(e, Odometry)]}, "
             f"port error {link.last_error}"
         )
     return events
 
 
-def named(events, name):
-    return [info for n, info in events if n == name]
+def named(events, cls):
+    return [e for e in events if isinstance(e, cls)]
 
 
 @pytest.fixture
@@ -88,7 +89,7 @@ def test_commanded_velocity_drives_the_odometry_past_the_watchdog(robot):
     odo = link.session.odometry
     assert odo.moving
     # About 10 SIPs a second, each stamped close to the time it was sent.
-    sips = named(events, "odometry")
+    sips = named(events, Odometry)
     # The speeds a SIP reports are the emulator's encoder counts over its last kinematics steps,
     # which a loaded machine's thread scheduling jitters: the median of the last second's SIPs.
     last = sips[-10:]
@@ -149,8 +150,8 @@ def test_reconnects_after_a_disconnect_without_resuming_the_old_motion(robot):
     link.session.set_velocity(200, 0)
     pump(link, 1.0)
     emu.disconnect(0.6)
-    events = pump(link, 4.0, lambda ev: named(ev, "connected"))
-    assert named(events, "lost"), "the silence must be reported before reconnecting"
+    events = pump(link, 4.0, lambda ev: named(ev, Connected))
+    assert named(events, Lost), "the silence must be reported before reconnecting"
     assert link.port_errors + link.opens >= 2
     assert link.session.ready and link.session.velocity == (0, 0)
     pump(link, 0.8)
@@ -168,12 +169,12 @@ def test_a_silent_robot_is_detected_and_recovered(robot):
     pump(link, 0.3)
     faults.tx.drop = 1.0  # the robot still runs but nothing it sends arrives
     t_cut = time.monotonic()
-    events = pump(link, 2.0, lambda ev: named(ev, "handshake_timeout"))
-    lost = named(events, "lost")
+    events = pump(link, 2.0, lambda ev: named(ev, HandshakeTimeout))
+    lost = named(events, Lost)
     assert len(lost) == 1
-    assert 0.5 <= lost[0]["silent_s"] < 0.8
-    assert link.session.state == "lost"
+    assert 0.5 <= lost[0].silent_s < 0.8
+    assert link.session.state in HANDSHAKE and link.session.stats.lost == 1
     assert time.monotonic() - t_cut < 1.8
     faults.tx.drop = 0.0
-    pump(link, 3.0, lambda ev: named(ev, "connected"))
+    pump(link, 3.0, lambda ev: named(ev, Connected))
     assert link.session.ready

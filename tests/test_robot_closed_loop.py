@@ -13,6 +13,7 @@ import time
 
 import pytest
 
+from host.robot.base import Odometry
 from host.robot.follower import PathFollower
 from host.robot.odometry import PoseFusion, wrap_angle
 from host.robot.serial_io import BaseSerial
@@ -82,8 +83,8 @@ class Rig:
             events = self.link.step()
             now = time.monotonic()
             self._camera(now)
-            for name, info in events:
-                if name != "odometry":
+            for info in events:
+                if not isinstance(info, Odometry):
                     continue
                 self.fusion.add_odometry(info.t, *info.pose_m)
                 f = self.fusion

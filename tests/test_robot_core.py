@@ -6,8 +6,30 @@ import math
 
 import pytest
 
-from host.robot.base import BaseError, BaseSession
-from host.robot.follower import PathError, PathFollower
+from host.radio.telemetry import follower_flags
+from host.robot import follower as F
+from host.robot.base import (
+    CLOSED,
+    OPENING,
+    READY,
+    SYNC0,
+    BaseError,
+    BaseSession,
+    HandshakeTimeout,
+    Lost,
+    MotorsDisabled,
+    Odometry,
+)
+from host.robot.base import TRANSITIONS as BASE_TABLE
+from host.robot.follower import (
+    HOLDING,
+    HOLDING_TURN,
+    TURNING,
+    FollowerError,
+    PathError,
+    PathFollower,
+)
+from host.robot.follower import TRANSITIONS as FOLLOWER_TABLE
 from host.robot.odometry import PoseFusion, compose, correction_for, wrap_angle
 from protocol.wire import p2os
 
@@ -40,9 +62,10 @@ def test_handshake_steps_and_retries():
     assert s.poll(0.2) == b""
     # A robot still open from an earlier host answers with SIPs, not echoes: ignored.
     s.feed(sip(), 0.3)
-    assert s.phase == "sync0"
+    assert s.state == SYNC0
     assert s.poll(0.5) == p2os.close() + p2os.sync0()
-    assert s.events() == [("handshake_timeout", {"phase": "sync0", "attempt": 1})]
+    (ev,) = s.events()
+    assert isinstance(ev, HandshakeTimeout) and (ev.step, ev.attempt) == (SYNC0, 1)
     s.feed(p2os.sync1(), 0.55)  # out of order: ignored
     s.feed(p2os.sync0(), 0.6)
     assert s.poll(0.6) == p2os.sync1()
@@ -51,7 +74,7 @@ def test_handshake_steps_and_retries():
     assert s.poll(0.62) == p2os.sync2()
     s.feed(p2os.encode_sync2_reply("R", "Pioneer", "p3at"), 0.7)
     assert s.poll(0.7) == p2os.open_() + p2os.stop() + p2os.enable(1)
-    assert s.state == "connecting" and s.phase == "opening"
+    assert s.state == OPENING
     assert s.poll(1.71) == p2os.close() + p2os.sync0()  # OPEN without a SIP: start again
 
 
@@ -78,10 +101,11 @@ def test_silence_is_lost_and_the_setpoint_forgotten():
     s.poll(0.2)
     s.feed(sip(), 0.5)
     s.poll(0.99)  # 0.49 s of silence: fine (a keep-alive goes out)
-    assert s.state == "ready"
+    assert s.state == READY
     assert s.poll(1.01) == p2os.close() + p2os.sync0()
-    assert s.state == "lost"
-    assert s.events()[-1] == ("lost", {"silent_s": pytest.approx(0.51)})
+    assert s.state == SYNC0 and s.stats.lost == 1
+    lost = s.events()[-1]
+    assert isinstance(lost, Lost) and lost.silent_s == pytest.approx(0.51)
     assert s.velocity == (0, 0)
 
 
@@ -91,12 +115,12 @@ def test_odometry_unwraps_and_motor_flag():
     s.feed(sip(x=5, y=0x7FFE, th=2049), 0.3)  # +6, -3, +2 units (across +-pi)
     s.feed(sip(x=5, y=0x7FFE, th=2049, flags=0), 0.4)
     ev = s.events()
-    odo = [i for n, i in ev if n == "odometry"]
+    odo = [e for e in ev if isinstance(e, Odometry)]
     assert (odo[0].x_mm, odo[0].y_mm) == (-1, 1)
     assert (odo[1].x_mm, odo[1].y_mm) == (5, -2)
     assert odo[1].theta == pytest.approx(2049 * p2os.ANGLE_UNIT_RAD)  # not -pi + ...
     assert odo[1].pose_m == (0.005, -0.002, odo[1].theta)
-    assert ("motors_disabled", {}) in ev
+    assert [e for e in ev if isinstance(e, MotorsDisabled)]
     # The SIP's time is its arrival less its transmission time at 9600 baud.
     assert odo[0].t == pytest.approx(0.2 - len(sip()) * 10 / 9600)
 
@@ -207,6 +231,60 @@ def test_single_point_path_goes_from_where_the_robot_is():
     f.set_path([(0.5, 0.5)])
     x, y, _ = simulate(f, (0.0, 0.0, 0.0), 20.0)
     assert f.state == "arrived" and math.hypot(x - 0.5, y - 0.5) < f.goal_tol_m
+
+
+def test_follower_held_in_its_final_turn_resumes_the_turn():
+    f = PathFollower()
+    f.set_path([(0, 0), (0.5, 0)], goal_heading=math.pi / 2)
+    x, y, th = 0.0, 0.0, 0.0
+    t = 0.0
+    while f.state != TURNING and t < 20:
+        v, w = fresh(f, t, (x, y, th))
+        x += v * 0.1
+        t += 0.1
+    assert f.state == TURNING
+    assert f.update(t, (x, y, th), t, None) == (0.0, 0.0)  # the camera lost the robot
+    assert (f.state, f.reason) == (HOLDING_TURN, "no_fix")
+    assert follower_flags(f.state) == follower_flags(HOLDING)  # the room sees "holding"
+    v, w = fresh(f, t + 0.1, (x, y, th))
+    assert f.state == TURNING and v == 0.0 and w > 0  # the turn goes on, not the way there
+
+
+def test_each_machine_has_one_table_and_refuses_what_is_not_in_it():
+    f = PathFollower()
+    inputs = {k[1] for k in FOLLOWER_TABLE}
+    for state in F.STATES:
+        for what in inputs:
+            f.state = state
+            if (state, what) in FOLLOWER_TABLE:
+                f._go(what, "r")
+                assert f.state == FOLLOWER_TABLE[(state, what)] and f.reason == "r"
+            else:
+                with pytest.raises(FollowerError) as e:
+                    f._go(what, "r")
+                assert e.value.reason == "bad_transition" and what in str(e.value)
+    s = BaseSession()
+    inputs = {k[1] for k in BASE_TABLE}
+    for state in {k[0] for k in BASE_TABLE} | {CLOSED}:
+        for what in inputs:
+            s.state = state
+            if (state, what) in BASE_TABLE:
+                s._go(what)
+                assert s.state == BASE_TABLE[(state, what)]
+            else:
+                with pytest.raises(BaseError) as e:
+                    s._go(what)
+                assert e.value.reason == "bad_transition"
+    # Errors say what was wrong in `reason`, not in their class name.
+    with pytest.raises(PathError) as e:
+        PathFollower().set_path([])
+    assert e.value.reason == "bad_path"
+    with pytest.raises(FollowerError) as e:
+        PathFollower(max_v=0)
+    assert e.value.reason == "bad_setting"
+    with pytest.raises(BaseError) as e:
+        BaseSession(max_v_mm_s=0)
+    assert e.value.reason == "bad_argument"
 
 
 # == PoseFusion ====================================================================================

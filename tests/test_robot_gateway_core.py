@@ -21,7 +21,7 @@ import sys
 from host.radio.endpoint import RadioMessage
 from host.radio.paths import path_crc, split_chunks
 from host.robot.app import RobotApp
-from host.robot.base import Odometry
+from host.robot.base import Connected, Odometry
 from protocol.wire import messages as M
 from protocol.wire.frame import Frame
 
@@ -56,14 +56,14 @@ class Sim:
         self.th += self.w * dt
         o = Odometry(t, int(self.x * 1000), int(self.y * 1000), self.th, 0, 0.0, 12.0, 0, 0,
                      1, 1)
-        a.base_event("odometry", o, t)
+        a.base_event(o, t)
 
 
 def main():
     app = RobotApp({"base": {"max_speed_mps": 0.5}})
     sim = Sim(app)
     app.base_connecting(0.0)
-    app.base_event("connected", {"name": "sim"}, 0.01)
+    app.base_event(Connected({"name": "sim"}), 0.01)
     t = 0.0
     dt = 0.02
     sent = []
@@ -165,6 +165,9 @@ class Rig:
     def __init__(self) -> None:
         from host.radio.endpoint import RadioMessage
         from host.robot.app import RobotApp
+        from host.robot.base import Connected
+
+        self.Connected = Connected
         from protocol.wire import messages as M
         from protocol.wire.frame import Frame
 
@@ -176,7 +179,7 @@ class Rig:
         self.sent: list[tuple[float, str, dict]] = []
         self.halts: list[float] = []
         self.app.base_connecting(0.0)
-        self.app.base_event("connected", {"name": "sim"}, 0.0)
+        self.app.base_event(Connected({"name": "sim"}), 0.0)
 
     def msg(self, name: str, fields: dict, command: bool = False):
         self.seq = (self.seq + 1) & 0xFF
@@ -221,7 +224,7 @@ class Rig:
             self.th += w * 0.02
             odo = Odometry(self.t, int(self.x * 1000), int(self.y * 1000), self.th, 0, 0.0, 12.0,
                            0, 0, 1, 1)  # fmt: skip
-            self.app.base_event("odometry", odo, self.t)
+            self.app.base_event(odo, self.t)
             ms = int(round(self.t * 1000))
             if fixes and ms % 100 == 0:
                 fix = {"t_ms": ms, "x_mm": int(self.x * 1000), "y_mm": int(self.y * 1000),
@@ -269,7 +272,7 @@ def test_stop_and_reconnect_give_the_path_up_until_a_new_one() -> None:
     r.app.base_connecting(r.t)  # the Pioneer's port came back: stopped, GO dropped
     r._drain()
     assert r.halts[-1] == r.t
-    r.app.base_event("connected", {"name": "sim"}, r.t)
+    r.app.base_event(r.Connected({"name": "sim"}), r.t)
     r.run(1.0)
     assert r.app.velocity == (0, 0) and r.app.sup.reason == "no_go"
     assert r.last_flags() == r.M.ROBOT_POSE_FLAG_STOPPED and r.app.follower.reason == "reconnect"

@@ -100,15 +100,15 @@ def test_robot_core_under_micropython_in_256k_matches_cpython(mpy_tree, cpy):
     # And the scenarios really exercised what they are about (not an empty agreement).
     base = cpy["base"]
     rows = [r for r in base if r[0] != "close"]
-    assert any(e[0] == "lost" for r in rows for e in r[4])
-    assert any(e[0] == "connected" for r in rows for e in r[4])
-    odo = [e[1] for r in rows for e in r[4] if e[0] == "odometry"]
+    assert any(e[0] == "lost" for r in rows for e in r[3])
+    assert any(e[0] == "connected" for r in rows for e in r[3])
+    odo = [e[1] for r in rows for e in r[3] if e[0] == "odometry"]
     assert odo[0]["y_mm"] == -8 and odo[7]["y_mm"] == 20  # across the 15-bit wrap
     assert odo[0]["x_mm"] == 5 and odo[7]["x_mm"] == -16
     assert odo[0]["theta"] < 0 < odo[7]["theta"]  # across 4095 -> 0
     # halt(): STOP (1d), then VEL 0 (0b 3b 0000) and RVEL 0 (15 3b 0000) in the same write.
-    halted = next(r for r in rows if r[3].startswith(p2os.stop().hex()))
-    assert halted[3] == (p2os.stop() + p2os.vel(0) + p2os.rvel(0)).hex()
+    halted = next(r for r in rows if r[2].startswith(p2os.stop().hex()))
+    assert halted[2] == (p2os.stop() + p2os.vel(0) + p2os.rvel(0)).hex()
     assert base[-1] == ["close", "fafb031d001dfafb03020002", "closed"]  # STOP, CLOSE
     fusion = cpy["fusion"]
     assert fusion[-1][1]["rejected"] == {"jump": 1}

@@ -20,8 +20,10 @@ FLAG_ARRIVED = M.ROBOT_POSE_FLAG_ARRIVED
 FLAG_HOLDING = M.ROBOT_POSE_FLAG_HOLDING
 FLAG_STOPPED = M.ROBOT_POSE_FLAG_STOPPED
 
+# PathFollower's states (host/robot/follower.py) by their names
 _FLAGS = {"following": FLAG_FOLLOWING, "turning": FLAG_FOLLOWING, "arrived": FLAG_ARRIVED,
-          "holding": FLAG_HOLDING, "stopped": FLAG_STOPPED}  # fmt: skip
+          "holding": FLAG_HOLDING, "holding_turn": FLAG_HOLDING,
+          "stopped": FLAG_STOPPED}  # fmt: skip
 
 WRAP_MS = 1 << 32
 

@@ -2,7 +2,7 @@
 
     app = RobotApp(cfg)                       # {"base": {..}, "safety": {..}, "follower": {..}}
     app.base_connecting(now)                  # before every (re)open / handshake of the base
-    app.base_event(name, info, now)           # BaseSession events: "connected", "odometry", "lost"
+    app.base_event(ev, now)                   # BaseSession events: Connected, Odometry, Lost, ...
     app.radio_event(ev, now)                  # RadioEndpoint events (RadioMessage, Dropped, ...)
     app.board_event(name, fields, now)        # the nightstand board: DOOR_STATE, ..., FAULT, RESET
     app.tick(now)                             # at least at app.next_deadline()
@@ -36,7 +36,9 @@ from host.radio.telemetry import (
 )
 from protocol.wire import messages as M
 
+from . import follower as F
 from . import safety as S
+from .base import Connected, Lost, MotorsDisabled, Odometry
 from .follower import PathFollower
 from .odometry import PoseFusion
 
@@ -147,7 +149,7 @@ class RobotApp:
         self._next_pose = 0.0
         self._fol_state = self.follower.state
         self._tray = None  # (selected, motion of the selected tray) last reported
-        self._last_odo = None  # (x, y) odometry, for the trip's distance
+        self._last_odo = None  # [x, y] odometry, for the trip's distance
         self._odo_len = 0.0
 
     # -- what the adapter carries out ----------------------------------------------------------
@@ -203,23 +205,28 @@ class RobotApp:
         self._safety(S.Connecting(now))
         self._drop_go("reconnect", now)
 
-    def base_event(self, name, info, now):
+    def base_event(self, ev, now):
+        """A BaseSession event (Odometry, Connected, Lost, MotorsDisabled, HandshakeTimeout)."""
         self._now = now
-        if name == "odometry":
-            x, y, th = info.pose_m
-            if self._last_odo is not None:
-                self._odo_len += math.sqrt((x - self._last_odo[0]) ** 2 +
-                                           (y - self._last_odo[1]) ** 2)  # fmt: skip
-            self._last_odo = (x, y)
-            self.fusion.add_odometry(info.t, x, y, th)
-        elif name == "connected":
+        if isinstance(ev, Odometry):
+            x = ev.x_mm / 1000.0
+            y = ev.y_mm / 1000.0
+            last = self._last_odo
+            if last is not None:
+                self._odo_len += math.sqrt((x - last[0]) ** 2 + (y - last[1]) ** 2)
+                last[0] = x  # reused: one SIP every 100 ms allocates no list for this
+                last[1] = y
+            else:
+                self._last_odo = [x, y]
+            self.fusion.add_odometry(ev.t, x, y, ev.theta)
+        elif isinstance(ev, Connected):
             self._safety(S.Connected(now))
-            self._log("base", "connected", {"identity": info})
-        elif name == "lost":
+            self._log("base", "connected", {"identity": ev.identity})
+        elif isinstance(ev, Lost):
             # The session starts a new handshake by itself: that is a reconnect.
-            self._log("base", "lost", {"silent_s": info.get("silent_s")})
+            self._log("base", "lost", {"silent_s": ev.silent_s})
             self.base_connecting(now)
-        elif name == "motors_disabled":
+        elif isinstance(ev, MotorsDisabled):
             self._log("base", "motors_disabled", {})
             if self.sup.may_drive:
                 self._safety(S.Stop(now, "motors_disabled"))
@@ -378,7 +385,7 @@ class RobotApp:
         if state != self._fol_state:
             self._fol_state = state
             fields = {"path_id": self.path_id, "state": state}
-            if state == "arrived":
+            if state == F.ARRIVED:
                 self._end_trip(now, "arrived")
                 if self.last_trip is not None:
                     fields.update(self.last_trip)

@@ -5,13 +5,18 @@ Bytes are built and parsed only by protocol.wire.p2os.  The session never reads 
     session = BaseSession(max_v_mm_s=300, max_w_deg_s=60)
     session.feed(bytes_read, now)        # whatever arrived from the robot (any chunking)
     port.write(session.poll(now))        # call often (every <= 50 ms): what to send now
-    for name, info in session.events():  # "connected", "odometry", "lost", ...
+    for ev in session.events():          # Connected, Odometry, Lost, HandshakeTimeout, ...
     session.set_velocity(v_mm_s, w_deg_s)
     port.write(session.close(now))       # STOP then CLOSE
 
-Connection (`state`): "connecting" -> "ready" (SIPs flowing) -> "lost" (silent for more than
-`lost_after_s`: reconnecting) -> "ready" ...; "closed" after close().  `phase` is the handshake
-step ("sync0", "sync1", "sync2", "opening", "ready", "closed").
+One state variable, `state`, moved only through TRANSITIONS (by `_go`):
+
+    START --begin--> SYNC0 --echo--> SYNC1 --echo--> SYNC2 --echo--> OPENING --sip--> READY
+    SYNC0 | SYNC1 | SYNC2 | OPENING --timeout--> SYNC0   (a new attempt; HandshakeTimeout)
+    READY --silent--> SYNC0                              (no SIP for lost_after_s; Lost)
+    any but CLOSED --close--> CLOSED                     (final)
+
+Whether a handshake is the first one or a reconnect is data (`stats.lost`), not a state.
 Each handshake attempt starts with CLOSE then SYNC0: a robot still open from an earlier host (one
 that died without CLOSE) ignores a bare SYNC0 - its bytes are a PULSE then - so CLOSE puts it back
 to waiting for SYNC0 first; a robot already waiting takes CLOSE as an out-of-order SYNC2 and stays
@@ -28,21 +33,23 @@ is non-zero or changed within the last `confirm_s` (P2OS has no acknowledgement:
 covers a corrupted packet), otherwise a PULSE.  Losing the robot forgets the setpoint (zero): after
 a reconnect nothing moves until the caller commands again.
 
-Events (`events()` returns and clears them, oldest first), each a (name, info) tuple:
-  ("connected",  {"name", "class", "subclass"})     the SYNC2 reply's identification
-  ("odometry",   Odometry)                           one per SIP
-  ("lost",       {"silent_s"})                       no SIP for lost_after_s while ready
-  ("handshake_timeout", {"phase", "attempt"})        a step got no answer in time
-  ("motors_disabled", {})                            the SIP says the motors went off while ready
+Events (`events()` returns and clears them, oldest first; told apart with isinstance):
+  Connected(identity)                  the SYNC2 reply's {"name", "class", "subclass"}
+  Odometry                             one per SIP
+  Lost(silent_s)                       no SIP for lost_after_s while READY (a new attempt begins)
+  HandshakeTimeout(step, attempt)      a handshake step got no answer in time
+  MotorsDisabled()                     the SIP says the motors went off while READY
 Odometry (one per SIP): t (the SIP's time: `now` of the feed() that completed it, less its
 transmission time at `baud`), x_mm, y_mm (unwrapped across the 15-bit counters), theta (rad,
 unwrapped across 0..4095, counter-clockwise), v_mm_s, w_rad_s, battery_v, stall_left, stall_right,
 motors_enabled, moving.  The unwrapping continues across reconnects (the robot keeps counting).
+Errors: BaseError, whose `reason` is a short word (bad_argument, bad_transition).
 """
 
 import math
 
 from protocol.wire import p2os
+from protocol.wire.stats import Counters
 
 _INF = float("inf")
 # Built once: the keep-alive and the stops go out often and must not allocate each time.
@@ -50,10 +57,104 @@ _PULSE = p2os.pulse()
 _STOP = p2os.stop()
 _CLOSE = p2os.close()
 _SYNC0 = p2os.sync0()
+_NOTHING = ()
+
+# -- states (the one state variable's values) -----------------------------------------------------
+START = "start"  # made, not polled yet: the first poll() begins the first attempt
+SYNC0 = "sync0"  # CLOSE + SYNC0 sent: waiting for its echo
+SYNC1 = "sync1"  # SYNC1 sent: waiting for its echo
+SYNC2 = "sync2"  # SYNC2 sent: waiting for the reply with the robot's name
+OPENING = "opening"  # OPEN, STOP, ENABLE sent: waiting for the first SIP
+READY = "ready"  # SIPs flowing: velocity commands go out
+CLOSED = "closed"  # close() was called: final
+
+HANDSHAKE = (SYNC0, SYNC1, SYNC2, OPENING)
+
+# -- inputs ---------------------------------------------------------------------------------------
+BEGIN = "begin"
+ECHO = "echo"  # the expected answer to the current handshake step
+SIP = "sip"  # the first SIP after OPEN
+TIMEOUT = "timeout"
+SILENT = "silent"
+CLOSE = "close"
+
+TRANSITIONS = {
+    (START, BEGIN): SYNC0,
+    (SYNC0, ECHO): SYNC1,
+    (SYNC1, ECHO): SYNC2,
+    (SYNC2, ECHO): OPENING,
+    (OPENING, SIP): READY,
+    (SYNC0, TIMEOUT): SYNC0,
+    (SYNC1, TIMEOUT): SYNC0,
+    (SYNC2, TIMEOUT): SYNC0,
+    (OPENING, TIMEOUT): SYNC0,
+    (READY, SILENT): SYNC0,
+    (START, CLOSE): CLOSED,
+    (SYNC0, CLOSE): CLOSED,
+    (SYNC1, CLOSE): CLOSED,
+    (SYNC2, CLOSE): CLOSED,
+    (OPENING, CLOSE): CLOSED,
+    (READY, CLOSE): CLOSED,
+}
+
+# The echo each handshake step waits for (P2OS packet names).
+_ECHO = {SYNC0: "SYNC0", SYNC1: "SYNC1", SYNC2: "SYNC2"}
 
 
 class BaseError(ValueError):
-    """A bad argument to the base session (the wire never raises: bad bytes are counted)."""
+    """A bad argument to the base session, or a transition the table does not have; `reason` is
+    a short word (the wire never raises: bad bytes are counted)."""
+
+    def __init__(self, reason, message):
+        super().__init__(message)
+        self.reason = reason
+
+
+# -- events ---------------------------------------------------------------------------------------
+class Connected:
+    """The handshake completed (the first SIP after OPEN): `identity` is the SYNC2 reply's
+    {"name", "class", "subclass"}."""
+
+    def __init__(self, identity):
+        self.identity = identity
+
+    def __repr__(self):
+        return "Connected(%r)" % (self.identity,)
+
+
+class Lost:
+    """No SIP for `silent_s` while READY: the setpoint is forgotten, a new attempt begins."""
+
+    def __init__(self, silent_s):
+        self.silent_s = silent_s
+
+    def __repr__(self):
+        return "Lost(silent %.3f s)" % self.silent_s
+
+
+class HandshakeTimeout:
+    """Handshake `step` (sync0, sync1, sync2, opening) got no answer in attempt `attempt`."""
+
+    def __init__(self, step, attempt):
+        self.step = step
+        self.attempt = attempt
+
+    def __repr__(self):
+        return "HandshakeTimeout(%s, attempt %d)" % (self.step, self.attempt)
+
+
+class MotorsDisabled:
+    """A SIP says the motors went off while they were on (the robot's motor switch, an e-stop)."""
+
+    def __repr__(self):
+        return "MotorsDisabled()"
+
+
+class BaseStats(Counters):
+    NAMES = ("sips", "connects", "lost", "handshake_timeouts", "bytes_in", "bytes_out")
+
+    def __init__(self):
+        Counters.__init__(self, self.NAMES)
 
 
 class Odometry:
@@ -128,7 +229,7 @@ def _signed15(raw):
 
 def _number(what, value):
     if not isinstance(value, (int, float)) or value != value:  # value != value: NaN
-        raise BaseError("%s must be a finite number, not %r" % (what, value))
+        raise BaseError("bad_argument", "%s must be a finite number, not %r" % (what, value))
     return value
 
 
@@ -149,20 +250,25 @@ class BaseSession:
         decel_mm_s2=None,
     ):
         if max_v_mm_s <= 0 or max_v_mm_s > p2os.MAX_INT_ARG:
-            raise BaseError("max_v_mm_s = %s: must be in 1..%d" % (max_v_mm_s, p2os.MAX_INT_ARG))
+            raise BaseError(
+                "bad_argument", "max_v_mm_s = %s: must be in 1..%d" % (max_v_mm_s, p2os.MAX_INT_ARG)
+            )
         if max_w_deg_s <= 0 or max_w_deg_s > 360:
-            raise BaseError("max_w_deg_s = %s: must be in 1..360" % (max_w_deg_s,))
+            raise BaseError("bad_argument", "max_w_deg_s = %s: must be in 1..360" % (max_w_deg_s,))
         # The robot stops on its own after ~2 s without a command; a keep-alive slower than
         # that would make it stutter.
         if not 0 < keepalive_s < 2.0:
             raise BaseError(
-                "keepalive_s = %s: must be > 0 and < 2 s (the watchdog)" % (keepalive_s,)
+                "bad_argument",
+                "keepalive_s = %s: must be > 0 and < 2 s (the watchdog)" % (keepalive_s,),
             )
         # SETA -decel after OPEN: how hard the robot brakes on STOP / a zero setpoint (None:
         # the robot's own setting).  The follower ramps its own commands, so this bounds only
         # the stops the host did not ramp: the safety stops.
         if decel_mm_s2 is not None and not 50 <= decel_mm_s2 <= 2000:
-            raise BaseError("decel_mm_s2 = %s: must be in 50..2000 (or None)" % (decel_mm_s2,))
+            raise BaseError(
+                "bad_argument", "decel_mm_s2 = %s: must be in 50..2000 (or None)" % (decel_mm_s2,)
+            )
         self.decel_mm_s2 = decel_mm_s2
         self.max_v_mm_s = max_v_mm_s
         self.max_w_deg_s = max_w_deg_s
@@ -175,19 +281,11 @@ class BaseSession:
         self.enable_on_connect = enable_motors
         self.identity = None  # {"name", "class", "subclass"} from the SYNC2 reply
         self.odometry = None  # the latest Odometry
-        self.stats = {
-            "sips": 0,
-            "connects": 0,
-            "lost": 0,
-            "handshake_timeouts": 0,
-            "bytes_in": 0,
-            "bytes_out": 0,
-        }
+        self.stats = BaseStats()
         self._decoder = p2os.P2OSDecoder("server")
         self._events = []
         self._out = bytearray()
-        self._state = "connecting"
-        self._phase = "start"  # poll() begins the first attempt
+        self.state = START
         self._deadline = _INF
         self._attempt = 0
         self._last_sip = None  # time of the last SIP (feed's now)
@@ -203,17 +301,8 @@ class BaseSession:
 
     # -- public -------------------------------------------------------------------------------
     @property
-    def state(self):
-        """ "connecting", "ready", "lost" (reconnecting) or "closed"."""
-        return self._state
-
-    @property
-    def phase(self):
-        return self._phase
-
-    @property
     def ready(self):
-        return self._state == "ready"
+        return self.state == READY
 
     @property
     def velocity(self):
@@ -221,7 +310,10 @@ class BaseSession:
         return self._want
 
     def events(self):
+        """What happened since the last call, oldest first (nothing allocated when empty)."""
         out = self._events
+        if not out:
+            return _NOTHING
         self._events = []
         return out
 
@@ -235,7 +327,7 @@ class BaseSession:
         w = _number("w_deg_s", w_deg_s)
         v = int(round(max(-self.max_v_mm_s, min(self.max_v_mm_s, v))))
         w = int(round(max(-self.max_w_deg_s, min(self.max_w_deg_s, w))))
-        if self._state != "ready":
+        if self.state != READY:
             return
         self._want = (v, w)
 
@@ -251,37 +343,36 @@ class BaseSession:
         ready (otherwise the handshake's own STOP comes first, and nothing was moving).
         """
         self._want = (0, 0)
-        if self._state == "ready":
+        if self.state == READY:
             self._send(_STOP)
             self._sent = None  # the next _drive sends VEL 0 and RVEL 0 explicitly
 
     def feed(self, data, now):
         """Bytes from the robot, any chunking.  Returns None; see events()."""
-        if self._state == "closed" or not data:
+        if self.state == CLOSED or not data:
             return
-        self.stats["bytes_in"] += len(data)
+        self.stats.bytes_in += len(data)
         for pkt in self._decoder.feed(data):
             self._packet(pkt, now)
 
     def poll(self, now):
         """Run the timers; return the bytes to write to the robot now (often b"")."""
-        if self._state != "closed":
+        if self.state != CLOSED:
             self._timers(now)
         if not self._out:
             return b""  # the usual case: no allocation
         out = bytes(self._out)
         self._out = bytearray()
         self._last_tx = now
-        self.stats["bytes_out"] += len(out)
+        self.stats.bytes_out += len(out)
         return out
 
     def close(self, now):
         """Stop the robot and close the connection: returns STOP + CLOSE (and anything queued)."""
-        if self._state != "closed":
+        if self.state != CLOSED:
             self._send(_STOP)
             self._send(_CLOSE)
-            self._state = "closed"
-            self._phase = "closed"
+            self._go(CLOSE)
             self._want = (0, 0)
         return self.poll(now)
 
@@ -289,42 +380,46 @@ class BaseSession:
     def decoder_stats(self):
         return self._decoder.stats.as_dict()
 
+    # -- the machine --------------------------------------------------------------------------
+    def _go(self, what):
+        new = TRANSITIONS.get((self.state, what))
+        if new is None:
+            raise BaseError("bad_transition", "base session: %s is not possible in %s"
+                            % (what, self.state))  # fmt: skip
+        self.state = new
+
     # -- internals ------------------------------------------------------------------------------
     def _send(self, packet):
         self._out += packet
 
-    def _event(self, name, info):
-        self._events.append((name, info))
-
-    def _start_attempt(self, now):
+    def _start_attempt(self, now, what):
+        self._go(what)
         self._attempt += 1
         self._decoder = p2os.P2OSDecoder("server")  # a half packet from before means nothing
         self._send(_CLOSE)
         self._send(_SYNC0)
-        self._phase = "sync0"
         self._deadline = now + self.sync_timeout_s
 
     def _timers(self, now):
-        phase = self._phase
-        if phase == "start":
-            self._start_attempt(now)
-            return
-        if phase == "ready":
+        state = self.state
+        if state == READY:
             if now - self._last_sip > self.lost_after_s:
-                self.stats["lost"] += 1
-                self._event("lost", {"silent_s": now - self._last_sip})
-                self._state = "lost"
+                self.stats.lost += 1
+                self._events.append(Lost(now - self._last_sip))
                 self._want = (0, 0)
                 self._sent = None
                 self._attempt = 0
-                self._start_attempt(now)
+                self._start_attempt(now, SILENT)
                 return
             self._drive(now)
             return
+        if state == START:
+            self._start_attempt(now, BEGIN)
+            return
         if now >= self._deadline:
-            self.stats["handshake_timeouts"] += 1
-            self._event("handshake_timeout", {"phase": phase, "attempt": self._attempt})
-            self._start_attempt(now)
+            self.stats.handshake_timeouts += 1
+            self._events.append(HandshakeTimeout(state, self._attempt))
+            self._start_attempt(now, TIMEOUT)
 
     def _drive(self, now):
         want = self._want
@@ -344,48 +439,49 @@ class BaseSession:
                 self._send(_PULSE)
 
     def _packet(self, pkt, now):
-        phase = self._phase
+        state = self.state
         name = pkt.name
-        if phase in ("sync0", "sync1", "sync2"):
-            # Anything else (SIPs of a robot that has not yet taken our CLOSE, duplicate echoes
-            # of a retry) is ignored: only the expected echo moves the handshake on.
-            if name == "SYNC0" and phase == "sync0":
-                self._send(p2os.sync1())
-                self._phase = "sync1"
-                self._deadline = now + self.sync_timeout_s
-            elif name == "SYNC1" and phase == "sync1":
-                self._send(p2os.sync2())
-                self._phase = "sync2"
-                self._deadline = now + self.sync_timeout_s
-            elif name == "SYNC2" and phase == "sync2":
-                f = pkt.fields
-                self.identity = {
-                    "name": f.get("name", ""),
-                    "class": f.get("class", ""),
-                    "subclass": f.get("subclass", ""),
-                }
-                self._send(p2os.open_())
-                self._send(_STOP)
-                if self.enable_on_connect:
-                    self._send(p2os.enable(1))
-                if self.decel_mm_s2 is not None:
-                    self._send(p2os.command(p2os.SETA, -int(self.decel_mm_s2)))
-                self._phase = "opening"
-                self._deadline = now + self.open_timeout_s
+        if state == READY:
+            if name == "SIP":
+                self._sip(pkt.fields, len(pkt.raw), now)
             return
-        if name != "SIP" or phase not in ("opening", "ready"):
+        if state == OPENING:
+            if name == "SIP":
+                self._go(SIP)
+                self._want = (0, 0)
+                self._sent = None  # the first _drive sends VEL 0 / RVEL 0 explicitly
+                self.stats.connects += 1
+                self._events.append(Connected(dict(self.identity)))
+                self._sip(pkt.fields, len(pkt.raw), now)
             return
-        if phase == "opening":
-            self._phase = "ready"
-            self._state = "ready"
-            self._want = (0, 0)
-            self._sent = None  # the first _drive sends VEL 0 / RVEL 0 explicitly
-            self.stats["connects"] += 1
-            self._event("connected", dict(self.identity))
-        self._sip(pkt.fields, len(pkt.raw), now)
+        # Anything but the expected echo (SIPs of a robot that has not yet taken our CLOSE,
+        # duplicate echoes of a retry) is ignored: only it moves the handshake on.
+        if name != _ECHO.get(state):
+            return
+        if state == SYNC0:
+            self._send(p2os.sync1())
+            self._deadline = now + self.sync_timeout_s
+        elif state == SYNC1:
+            self._send(p2os.sync2())
+            self._deadline = now + self.sync_timeout_s
+        else:  # SYNC2: the reply names the robot
+            f = pkt.fields
+            self.identity = {
+                "name": f.get("name", ""),
+                "class": f.get("class", ""),
+                "subclass": f.get("subclass", ""),
+            }
+            self._send(p2os.open_())
+            self._send(_STOP)
+            if self.enable_on_connect:
+                self._send(p2os.enable(1))
+            if self.decel_mm_s2 is not None:
+                self._send(p2os.command(p2os.SETA, -int(self.decel_mm_s2)))
+            self._deadline = now + self.open_timeout_s
+        self._go(ECHO)
 
     def _sip(self, f, nbytes, now):
-        self.stats["sips"] += 1
+        self.stats.sips += 1
         t = now - (nbytes * 10.0 / self.baud if self.baud else 0.0)
         raw = (f["xpos"], f["ypos"], f["thpos"] % 4096)
         prev_t = self.odometry.t if self.odometry is not None else None
@@ -410,7 +506,7 @@ class BaseSession:
         stall = f["stall_bumpers"]
         motors = bool(f["flags"] & p2os.FLAG_MOTORS_ENABLED)
         if self._motors and not motors:
-            self._event("motors_disabled", {})
+            self._events.append(MotorsDisabled())
         self._motors = motors
         odo = Odometry(
             t,
@@ -427,4 +523,4 @@ class BaseSession:
         )
         self.odometry = odo
         self._last_sip = now
-        self._event("odometry", odo)
+        self._events.append(odo)

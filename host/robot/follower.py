@@ -16,24 +16,72 @@ max_v, the speed that keeps the lateral acceleration under `lateral_accel`, max_
 the speed from which the robot can still stop at the goal at `decel` (never below `creep_v`, so it
 gets there); v and w then change by at most max_accel / max_w_accel per second.  Within
 `goal_tol_m` of the goal, once the goal is abeam or behind (or within half the tolerance), the
-position is reached; then, if there is a goal heading, the robot turns
-on the spot until within `heading_tol_rad`, and the state is "arrived".  An overshoot of the goal
+position is reached; then, if there is a goal heading, the robot turns (TURNING)
+on the spot until within `heading_tol_rad`, and the state is ARRIVED.  An overshoot of the goal
 by less than `reverse_zone_m` is corrected by backing up instead of turning round.
 
 Safety ("any doubt -> stop the base"): update() returns (0, 0) and says why in `reason`:
-  state "holding" (resumes by itself once the doubt is gone, from standstill under the ramps):
-    "no_pose", "pose_stale" (pose older than max_pose_age_s), "no_fix", "fix_stale" (last
-    absolute fix older than max_fix_age_s; max_fix_age_s=None drives on odometry alone)
-  state "stopped" (needs a new set_path()):
-    "off_path" (farther than max_off_path_m from the path, or the path starts that far away),
-    "commanded" (stop()) or the reason given to stop()
-  state "idle", reason "no_path": nothing to follow.
-States: "idle", "following", "turning" (final heading), "arrived", "holding", "stopped".
+  HOLDING / HOLDING_TURN (resume by themselves once the doubt is gone, from standstill under the
+    ramps, into FOLLOWING / TURNING): "no_pose", "pose_stale" (pose older than max_pose_age_s),
+    "no_fix", "fix_stale" (last absolute fix older than max_fix_age_s; max_fix_age_s=None drives
+    on odometry alone)
+  STOPPED (needs a new set_path()): "off_path" (farther than max_off_path_m from the path, or the
+    path starts that far away), "commanded" (stop()) or the reason given to stop()
+  IDLE, reason "no_path": nothing to follow yet.
+
+One state variable, `state`, moved only through TRANSITIONS (by `_go`):
+
+    any --set_path--> FOLLOWING                  any --stop--> STOPPED
+    FOLLOWING --doubt--> HOLDING --clear--> FOLLOWING
+    TURNING --doubt--> HOLDING_TURN --clear--> TURNING
+    FOLLOWING --off_path--> STOPPED
+    FOLLOWING --at_goal--> TURNING (a goal heading to turn to)
+    FOLLOWING | TURNING --arrive--> ARRIVED
+
+The two holding states are what a hold resumes (the way there, or the final turn): the state
+says it, not a second variable.  Errors (PathError for a bad path or goal, FollowerError for a
+bad setting or a transition the table does not have) carry a short `reason` word.
 """
 
 import math
 
 from .angles import finite, wrap_angle
+
+# -- states (the one state variable's values) -----------------------------------------------------
+IDLE = "idle"  # no path yet
+FOLLOWING = "following"  # on the way along the path
+TURNING = "turning"  # at the goal position, turning to the goal heading
+ARRIVED = "arrived"  # done: (0, 0) until a new path
+HOLDING = "holding"  # on the way, but a doubt (pose, fix): (0, 0), resumes FOLLOWING by itself
+HOLDING_TURN = "holding_turn"  # the same during the final turn: resumes TURNING
+STOPPED = "stopped"  # stop() or off the path: (0, 0) until a new path
+
+STATES = (IDLE, FOLLOWING, TURNING, ARRIVED, HOLDING, HOLDING_TURN, STOPPED)
+
+# -- inputs ---------------------------------------------------------------------------------------
+SET_PATH = "set_path"
+STOP = "stop"
+DOUBT = "doubt"
+CLEAR = "clear"
+OFF_PATH = "off_path"
+AT_GOAL = "at_goal"
+ARRIVE = "arrive"
+
+TRANSITIONS = {
+    (FOLLOWING, DOUBT): HOLDING,
+    (HOLDING, DOUBT): HOLDING,  # the reason may change (no_fix -> fix_stale)
+    (HOLDING, CLEAR): FOLLOWING,
+    (TURNING, DOUBT): HOLDING_TURN,
+    (HOLDING_TURN, DOUBT): HOLDING_TURN,
+    (HOLDING_TURN, CLEAR): TURNING,
+    (FOLLOWING, OFF_PATH): STOPPED,
+    (FOLLOWING, AT_GOAL): TURNING,
+    (FOLLOWING, ARRIVE): ARRIVED,
+    (TURNING, ARRIVE): ARRIVED,
+}
+for _s in STATES:
+    TRANSITIONS[(_s, SET_PATH)] = FOLLOWING
+    TRANSITIONS[(_s, STOP)] = STOPPED
 
 
 def _ramp(value, target, rate, dt):
@@ -49,8 +97,20 @@ def _clip(v, lim):
     return max(-lim, min(lim, v))
 
 
-class PathError(ValueError):
+class FollowerError(ValueError):
+    """A setting the follower cannot take, or a transition its table does not have; `reason` is
+    a short word (bad_setting, bad_transition, bad_path)."""
+
+    def __init__(self, reason, message):
+        super().__init__(message)
+        self.reason = reason
+
+
+class PathError(FollowerError):
     """A path or goal given to the follower is not usable (the message says why)."""
+
+    def __init__(self, message):
+        FollowerError.__init__(self, "bad_path", message)
 
 
 class PathFollower:
@@ -88,7 +148,9 @@ class PathFollower:
             ("max_pose_age_s", max_pose_age_s),
         ):
             if not finite(value) or value <= 0:
-                raise ValueError("PathFollower: %s = %r must be a number > 0" % (name, value))
+                raise FollowerError(
+                    "bad_setting", "PathFollower: %s = %r must be a number > 0" % (name, value)
+                )
         self.max_v = max_v
         self.max_w = max_w
         self.max_accel = max_accel
@@ -106,7 +168,7 @@ class PathFollower:
         self.turn_gain = turn_gain
         self.min_turn_w = min_turn_w
         self.reverse_zone_m = reverse_zone_m
-        self.state = "idle"
+        self.state = IDLE
         self.reason = "no_path"
         self.off_path_m = 0.0
         self.remaining_m = 0.0
@@ -114,7 +176,6 @@ class PathFollower:
         self._cum = None
         self._goal_heading = None
         self._fresh = False  # the path has not met the robot's pose yet
-        self._mode = "following"
         self._seg = 0
         self._s = 0.0
         self._v = 0.0  # last command, for the ramps
@@ -148,18 +209,15 @@ class PathFollower:
         self._cum = None
         self._goal_heading = None if goal_heading is None else wrap_angle(goal_heading)
         self._fresh = True
-        self._mode = "following"  # or "turning": what a hold resumes
         self._seg = 0
         self._s = 0.0
-        self.state = "following"
-        self.reason = ""
+        self._go(SET_PATH, "")
 
     def stop(self, reason="commanded"):
         """Stop now and forget the path (the next update() returns (0, 0))."""
         self._pts = None
         self._v = self._w = 0.0
-        self.state = "stopped"
-        self.reason = reason
+        self._go(STOP, reason)
 
     def pause(self):
         """The base was stopped from outside (the safety supervisor): keep the path, but ramp up
@@ -175,39 +233,57 @@ class PathFollower:
         """The last (v, w) returned."""
         return (self._v, self._w)
 
-    # -- the loop -------------------------------------------------------------------------------
-    def _halt(self, state, reason):
-        self._v = self._w = 0.0
-        self.state = state
+    # -- the machine ----------------------------------------------------------------------------
+    def _go(self, what, reason):
+        new = TRANSITIONS.get((self.state, what))
+        if new is None:
+            raise FollowerError("bad_transition", "path follower: %s is not possible in %s"
+                                % (what, self.state))  # fmt: skip
+        self.state = new
         self.reason = reason
+
+    def _halt(self, what, reason):
+        """(0, 0) now, after the transition `what` (None: the state stays as it is)."""
+        self._v = self._w = 0.0
+        if what is not None:
+            self._go(what, reason)
         return (0.0, 0.0)
+
+    # -- the loop -------------------------------------------------------------------------------
+    def _doubt(self, now, pose, pose_time, fix_time):
+        """Why the pose cannot be trusted now (None: it can)."""
+        if pose is None or pose_time is None:
+            return "no_pose"
+        if now - pose_time > self.max_pose_age_s:
+            return "pose_stale"
+        if self.max_fix_age_s is not None:
+            if fix_time is None:
+                return "no_fix"
+            if now - fix_time > self.max_fix_age_s:
+                return "fix_stale"
+        x, y, th = pose
+        if not (finite(x) and finite(y) and finite(th)):
+            return "no_pose"
+        return None
 
     def update(self, now, pose, pose_time, fix_time=None):
         """(v m/s, w rad/s) to command now; see the module docstring for the stop reasons."""
         dt = 0.1 if self._t is None else max(0.0, min(0.5, now - self._t))
         self._t = now
-        if self._pts is None:
-            if self.state == "stopped":
-                return self._halt("stopped", self.reason)
-            return self._halt("idle", "no_path")
-        if self.state == "arrived":
-            return self._halt("arrived", "")
-        if pose is None or pose_time is None:
-            return self._halt("holding", "no_pose")
-        if now - pose_time > self.max_pose_age_s:
-            return self._halt("holding", "pose_stale")
-        if self.max_fix_age_s is not None:
-            if fix_time is None:
-                return self._halt("holding", "no_fix")
-            if now - fix_time > self.max_fix_age_s:
-                return self._halt("holding", "fix_stale")
+        state = self.state
+        if state == IDLE or state == STOPPED or state == ARRIVED:
+            return self._halt(None, "")
+        doubt = self._doubt(now, pose, pose_time, fix_time)
+        if doubt is not None:
+            return self._halt(DOUBT, doubt)
+        if state == HOLDING or state == HOLDING_TURN:
+            self._go(CLEAR, "")
         x, y, th = pose
-        if not (finite(x) and finite(y) and finite(th)):
-            return self._halt("holding", "no_pose")
         if self._fresh:
             if not self._attach(x, y):
-                return self._halt("stopped", "off_path")
-        if self._mode == "turning":
+                self._pts = None
+                return self._halt(OFF_PATH, "off_path")
+        if self.state == TURNING:
             return self._turn(th, dt)
         return self._follow(x, y, th, dt)
 
@@ -269,7 +345,7 @@ class PathFollower:
         self.off_path_m = off
         if off > self.max_off_path_m:
             self._pts = None
-            return self._halt("stopped", "off_path")
+            return self._halt(OFF_PATH, "off_path")
         goal = self._pts[-1]
         gdx, gdy = goal[0] - x, goal[1] - y
         d_goal = math.sqrt(gdx * gdx + gdy * gdy)
@@ -279,8 +355,8 @@ class PathFollower:
         # stopping at the edge of the circle would leave the whole tolerance as error.
         if d_goal < self.goal_tol_m and (c * gdx + sn * gdy <= 0 or d_goal < self.goal_tol_m / 2):
             if self._goal_heading is None:
-                return self._halt("arrived", "")
-            self._mode = "turning"
+                return self._halt(ARRIVE, "")
+            self._go(AT_GOAL, "")
             return self._turn(th, dt)
         if self._cum[-1] - s < self.lookahead_m:
             tx, ty = gdx, gdy  # the lookahead point has reached the goal
@@ -315,22 +391,18 @@ class PathFollower:
         if v_t != 0.0:
             w_t = _clip(kappa * self._v, self.max_w)
         self._w = _ramp(self._w, w_t, self.max_w_accel, dt)
-        self.state = "following"
-        self.reason = ""
         return (self._v, self._w)
 
     def _turn(self, th, dt):
         err = wrap_angle(self._goal_heading - th)
         if abs(err) < self.heading_tol_rad:
-            return self._halt("arrived", "")
+            return self._halt(ARRIVE, "")
         # The fastest turn that can still stop at the heading at max_w_accel (with a margin for
         # the base's lag), not slower than min_turn_w so that it gets there.
         w_mag = max(self.min_turn_w, min(self.max_w, math.sqrt(self.max_w_accel * abs(err))))
         w_t = w_mag if err > 0 else -w_mag
         self._v = _ramp(self._v, 0.0, self.max_accel, dt)
         self._w = _ramp(self._w, w_t, self.max_w_accel, dt)
-        self.state = "turning"
-        self.reason = ""
         return (self._v, self._w)
 
 

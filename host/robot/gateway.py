@@ -35,7 +35,7 @@ from protocol.wire import messages as M
 from protocol.wire import xbee as X
 
 from .app import RobotApp
-from .base import BaseSession
+from .base import BaseSession, Connected, Lost
 from .serial_io import BaseSerial
 
 ROOM_LINK_ID = 1  # the radio's link ids: the room gateway signs as 1, the robot as 2
@@ -156,11 +156,12 @@ class RobotGateway:
 
     def _on_base(self, events: list) -> None:
         now = self.clock()
-        for name, info in events:
-            self.app.base_event(name, info, now)
-            if name in ("connected", "lost"):
-                self.svc.status.device("pioneer", self.base.path, name == "connected",
-                                       self.session.state, name)  # fmt: skip
+        for ev in events:
+            self.app.base_event(ev, now)
+            if isinstance(ev, (Connected, Lost)):
+                up = isinstance(ev, Connected)
+                self.svc.status.device("pioneer", self.base.path, up, self.session.state,
+                                       "connected" if up else "lost")  # fmt: skip
         self._apply(now)
 
     def _base_opened(self) -> None:
@@ -218,8 +219,8 @@ class RobotGateway:
             "lost": self.ep.link.stats.rx_lost, "tx_failed": rstats.tx_failed})  # fmt: skip
         st.section("robot_counters", dict(self.app.counters))
         st.section("base", {"state": self.session.state, "velocity": list(self.session.velocity),
-                            "sips": self.session.stats["sips"],
-                            "connects": self.session.stats["connects"],
+                            "sips": self.session.stats.sips,
+                            "connects": self.session.stats.connects,
                             "opens": self.base.opens})  # fmt: skip
         return eventtime + STATUS_PERIOD_S
 

@@ -3,7 +3,7 @@
     link = BaseSerial("/dev/ttyUSB0")          # a path or any pyserial URL: an emulator's pty,
                                                 # socket://localhost:8101 (MobileSim), spy://...
     while running:
-        for name, info in link.step():          # reads for at most read_timeout_s
+        for ev in link.step():                  # reads for at most read_timeout_s
             ...
         link.session.set_velocity(v_mm_s, w_deg_s)
     link.close()                                # STOP + CLOSE, then the port

@@ -17,7 +17,7 @@ import sys
 from binascii import hexlify
 
 from host.robot import safety as S
-from host.robot.base import BaseSession
+from host.robot.base import BaseSession, Connected, HandshakeTimeout, Lost, Odometry
 from host.robot.follower import PathFollower
 from host.robot.odometry import PoseFusion
 from protocol.wire import p2os
@@ -52,10 +52,17 @@ def sip(x, y, th, lvel=0, rvel=0, rotvel=0, flags=1):
 
 def ev(session):
     out = []
-    for name, info in session.events():
-        if name == "odometry":
-            info = info.as_dict()
-        out.append([name, info])
+    for e in session.events():
+        if isinstance(e, Odometry):
+            out.append(["odometry", e.as_dict()])
+        elif isinstance(e, Connected):
+            out.append(["connected", e.identity])
+        elif isinstance(e, Lost):
+            out.append(["lost", {"silent_s": e.silent_s}])
+        elif isinstance(e, HandshakeTimeout):
+            out.append(["handshake_timeout", {"step": e.step, "attempt": e.attempt}])
+        else:
+            out.append([type(e).__name__, {}])
     return out
 
 
@@ -65,7 +72,7 @@ def base_scenario():
     def step(t, data=None):
         if data is not None:
             s.feed(data, t)
-        emit("base", [t, s.state, s.phase, hexs(s.poll(t)), ev(s)])
+        emit("base", [t, s.state, hexs(s.poll(t)), ev(s)])
 
     step(0.0)
     step(0.7)  # no echo: timeout, a new attempt

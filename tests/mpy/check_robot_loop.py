@@ -26,7 +26,7 @@ import time
 
 from host.robot import config_mpy
 from host.robot import safety as S
-from host.robot.base import BaseSession
+from host.robot.base import BaseSession, Connected, Lost, Odometry
 from host.robot.follower import PathFollower
 from host.robot.mpy_port import SerialPort
 from host.robot.odometry import PoseFusion
@@ -101,13 +101,13 @@ def main():
         now = clock()
         if n:
             session.feed(memoryview(port.buffer)[:n], now)
-        for name, info in session.events():
-            if name == "odometry":
+        for info in session.events():
+            if isinstance(info, Odometry):
                 fusion.add_odometry(info.t, info.x_mm / 1000.0, info.y_mm / 1000.0, info.theta)
-            elif name == "connected":
+            elif isinstance(info, Connected):
                 sup.handle(S.Connected(now))
                 out({"ev": "connected", "t": now})
-            elif name == "lost":
+            elif isinstance(info, Lost):
                 why = sup.handle(S.Connecting(now))
                 if why:
                     stop_now(why, now)
