@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 help:
 	@echo "make setup   create .venv and install nightstand with its test extra"
 	@echo "make test    set up if needed, then run the whole test suite"
-	@echo "make demo [SCENARIO=demo|chair] [BACKEND=python|avr]   install the emulated home, run both gateways"
+	@echo "make demo [SCENARIO=demo|chair] [BACKEND=python|avr] [ROBOT=cpython|micropython]   install the emulated home, run both gateways"
 	@echo "make gen     regenerate generated code (C header/source, MicroPython codec, vectors)"
 	@echo "make bench   run the benchmarks (each figure printed next to its baselines)"
 	@echo "make lint    ruff format --check and ruff check"
@@ -37,14 +37,18 @@ soak: $(STAMP)
 # The emulated home, installed as a person would (calibrate camera and bed, enrol), then the
 # room and robot gateways as processes of their own (demo/run.py): out/demo/ holds summary.json,
 # both gateways' logs and room.png.  SCENARIO=chair pushes a chair into the way; BACKEND=avr runs
-# both boards' real firmware on simavr.
+# both boards' real firmware on simavr; ROBOT=micropython runs the robot gateway under the
+# micropython unix port in a ROBOT_HEAP heap (host/robot/mpy_main.py).
 SCENARIO ?= demo
 BACKEND  ?= python
+ROBOT    ?= cpython
+ROBOT_HEAP ?= 256K
 demo: $(STAMP)
 ifeq ($(BACKEND),avr)
 	$(MAKE) -s -C firmware images
 endif
-	$(PY) -m demo.run --scenario "$(SCENARIO)" --backend "$(BACKEND)" --out out/demo
+	$(PY) -m demo.run --scenario "$(SCENARIO)" --backend "$(BACKEND)" --robot "$(ROBOT)" \
+		--robot-heap "$(ROBOT_HEAP)" --out out/demo
 
 gen: $(STAMP)
 	$(PY) -m protocol.codegen

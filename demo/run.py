@@ -57,6 +57,7 @@ GRACE_S = 20.0  # after the scenario's end: the last trip may still be finishing
 MOVED_M = 0.02  # the base has started moving once it is this far from where it stood
 ROBOT_RADIUS_M = 0.35  # the P3-AT with its bumpers (for the installer's choice of points)
 ARRIVED_M = 0.15  # a trip's end within this of its goal counts as arrived (the truth)
+MPY_HEAP = "256K"  # a board like an RP2350, or an ESP32 without PSRAM, has about this much
 LOG_EVENTS = ("mission", "bed", "plan", "replan", "path", "safety_stop", "nightstand", "arrived",
               "state", "error")  # fmt: skip
 
@@ -66,10 +67,10 @@ class DemoError(RuntimeError):
 
 
 # -- children -------------------------------------------------------------------------------------
-def _die_with_parent() -> None:
-    """In the child: SIGTERM when the launcher dies, even by SIGKILL (Linux prctl)."""
+def _die_with_parent(sig: int = signal.SIGTERM) -> None:
+    """In the child: `sig` when the launcher dies, even by SIGKILL (Linux prctl)."""
     try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, sig)  # PR_SET_PDEATHSIG
     except OSError:
         pass
 
@@ -79,17 +80,21 @@ class Children:
 
     def __init__(self, say) -> None:  # noqa: ANN001
         self.procs: list[tuple[str, subprocess.Popen]] = []
+        self.stop_signals: dict[int, int] = {}
         self.say = say
 
     def start(
-        self, name: str, argv: list[str], log: Path, cwd: Path | None = None
-    ) -> subprocess.Popen:
+        self, name: str, argv: list[str], log: Path, cwd: Path | None = None,
+        stop_signal: int = signal.SIGTERM,
+    ) -> subprocess.Popen:  # fmt: skip
+        """stop_signal: what stops it safely (SIGINT under MicroPython: no SIGTERM handler)."""
         out = open(log, "wb")  # noqa: SIM115 (kept open for the child's lifetime)
         proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, cwd=cwd,
                                 stdin=subprocess.DEVNULL, start_new_session=True,
-                                preexec_fn=_die_with_parent)  # fmt: skip
+                                preexec_fn=lambda: _die_with_parent(stop_signal))  # fmt: skip
         out.close()
         self.procs.append((name, proc))
+        self.stop_signals[proc.pid] = stop_signal
         shown = " ".join([Path(argv[0]).name, *argv[1:]])
         self.say(f"started {name} (pid {proc.pid}): {shown}")
         return proc
@@ -102,7 +107,8 @@ class Children:
     def end(self, timeout_s: float = 6.0) -> None:
         for name, p in reversed(self.procs):
             if p.poll() is None:
-                p.send_signal(signal.SIGTERM)  # the gateways stop the base on SIGTERM
+                # the gateways stop the base on SIGTERM (under MicroPython: SIGINT)
+                p.send_signal(self.stop_signals.get(p.pid, signal.SIGTERM))
                 try:
                     p.wait(timeout_s)
                 except subprocess.TimeoutExpired:
@@ -484,6 +490,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--backend", choices=("python", "avr"), default="python",
                     help="the boards as Python emulators or their firmware on simavr")  # fmt: skip
     ap.add_argument("--out", default="out/demo", help="where everything goes")
+    ap.add_argument(
+        "--robot",
+        choices=("cpython", "micropython"),
+        default="cpython",
+        help="run the robot gateway on CPython or under the micropython unix port",
+    )
+    ap.add_argument(
+        "--robot-heap",
+        default=MPY_HEAP,
+        help="the MicroPython heap (-X heapsize) for --robot micropython",
+    )
     ap.add_argument("--install-only", action="store_true",
                     help="the home and the installation only: no gateways, no night")  # fmt: skip
     a = ap.parse_args(argv)
@@ -559,8 +576,15 @@ def main(argv: list[str] | None = None) -> int:
             raise StopIteration
         say("== the gateways")
         children.start("nightstand room run", [nightstand, "room", "run", *cfg], out / "room.log")
-        children.start("nightstand robot run", [nightstand, "robot", "run", "--config",
-                       str(robot_cfg)], out / "robot.log")  # fmt: skip
+        if a.robot == "micropython":
+            from host.robot import mpy_build
+
+            argv = mpy_build.gateway_command(robot_cfg, a.robot_heap)
+            children.start("the robot gateway under MicroPython", argv, out / "robot.log",
+                           stop_signal=signal.SIGINT)  # fmt: skip
+        else:
+            children.start("nightstand robot run", [nightstand, "robot", "run", "--config",
+                           str(robot_cfg)], out / "robot.log")  # fmt: skip
         from host.gateway import status
 
         def both_healthy() -> bool:

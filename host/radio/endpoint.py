@@ -408,16 +408,13 @@ class RadioEndpoint:
 
     def next_deadline(self):
         """Seconds at which poll() has timer work to do, or None."""
-        times = []
-        d = self.link.next_deadline()
-        if d is not None:
-            times.append(d / 1000.0)
-        d = self.sessions.next_deadline()
-        if d is not None:
-            times.append(d)
         if self._held and self.sessions.up:
-            times.append(0.0)
-        return min(times) if times else None
+            return 0.0
+        best = self.sessions.next_deadline()
+        d = self.link.next_deadline()  # no list: asked on every pass of a main loop
+        if d is not None and (best is None or d / 1000.0 < best):
+            best = d / 1000.0
+        return best
 
     # -- receiving ---------------------------------------------------------------------------------
     def feed(self, data, now):
@@ -569,6 +566,30 @@ class RadioEndpoint:
         }
 
 
+class PeerLearningEndpoint(RadioEndpoint):
+    """A RadioEndpoint whose peer address may be learnt (learn=True, the config's peer "auto"):
+    frames go out by broadcast until the peer's radio has proved itself (a CHALLENGE that echoes
+    our fresh SYN nonce, or a fresh data frame in a session we made: neither can be replayed or
+    forged without the key), then to that address (`learnt`)."""
+
+    def __init__(self, *args, learn=False, **kw):
+        RadioEndpoint.__init__(self, *args, **kw)
+        self.learning = learn
+        self.learnt = None
+
+    def _rf(self, payload, src64, now):
+        accepted = self.stats.accepted
+        handshakes = self.sessions.stats.handshakes
+        RadioEndpoint._rf(self, payload, src64, now)
+        if (
+            self.learning
+            and src64
+            and (accepted != self.stats.accepted or handshakes != self.sessions.stats.handshakes)
+        ):
+            self.dest64 = self.learnt = bytes(src64)
+            self.learning = False
+
+
 __all__ = (
     "AtResponse",
     "CommandDone",
@@ -577,6 +598,7 @@ __all__ = (
     "ForgeryAlarm",
     "MessageTooLargeError",
     "ModemStatus",
+    "PeerLearningEndpoint",
     "PeerRestarted",
     "RadioEndpoint",
     "RadioMessage",

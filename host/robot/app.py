@@ -79,6 +79,12 @@ DEFAULTS = {
 }
 
 
+def app_config(settings):
+    """The core's plain config from the gateway's settings (host/gateway/settings.read_robot)."""
+    return {"base": settings.base.as_dict(), "safety": settings.safety.as_dict(),
+            "follower": settings.follower.as_dict()}  # fmt: skip
+
+
 def _section(cfg, name):
     out = dict(DEFAULTS[name])
     given = cfg.get(name) or {}
@@ -193,7 +199,7 @@ class RobotApp:
 
     def _drop_go(self, why, now):
         """A STOP or a reconnect: the path is given up; only a new path from the room drives."""
-        if self.follower.path is not None:
+        if self.follower.has_path:
             self.follower.stop(why)
         self._end_trip(now, why)
 
@@ -370,7 +376,7 @@ class RobotApp:
             if ahead < limit:
                 limit = ahead
         self.limit = min(limit, self.path_speed)
-        if self.sup.may_drive and self.follower.path is not None:
+        if self.sup.may_drive and self.follower.has_path:
             v, w = self.follower.update(now, pose, self.fusion.pose_time, self.fusion.fix_time)
             if abs(v) > self.limit:  # keep the arc: scale both
                 k = self.limit / abs(v)
@@ -410,9 +416,9 @@ class RobotApp:
 
     def flags(self):
         state = self.follower.state
-        if self.follower.path is not None and self.sup.state == S.HOLDING:
+        if self.follower.has_path and self.sup.state == S.HOLDING:
             return FLAG_HOLDING
-        if self.follower.path is not None and self.sup.state in (S.STOPPED, S.CONNECTING):
+        if self.follower.has_path and self.sup.state in (S.STOPPED, S.CONNECTING):
             return FLAG_STOPPED
         return follower_flags(state)
 
@@ -426,14 +432,16 @@ class RobotApp:
             "path_id": self.path_id, "waypoint": 0, "flags": self.flags()})  # fmt: skip
 
     def next_deadline(self):
-        """When tick() must run next (the supervisor's timeouts, the pose report, the follower)."""
-        times = [self._next_pose if self.fusion.pose is not None else None,
-                 self.sup.next_deadline()]  # fmt: skip
-        if self.follower.path is not None and self._now is not None:
-            times.append(self._now + CONTROL_PERIOD_S)
-        best = None
-        for t in times:
-            if t is not None and (best is None or t < best):
+        """When tick() must run next (the supervisor's timeouts, the pose report, the follower).
+
+        Asked on every pass of the main loop: it allocates no list."""
+        best = self._next_pose if self.fusion.pose is not None else None
+        t = self.sup.next_deadline()
+        if t is not None and (best is None or t < best):
+            best = t
+        if self.follower.has_path and self._now is not None:
+            t = self._now + CONTROL_PERIOD_S
+            if best is None or t < best:
                 best = t
         return best
 

@@ -226,7 +226,13 @@ class PathFollower:
 
     @property
     def path(self):
+        """A copy of the path being followed (None: none)."""
         return None if self._pts is None else list(self._pts)
+
+    @property
+    def has_path(self):
+        """Whether there is a path (no copy: the control loop asks this on every pass)."""
+        return self._pts is not None
 
     @property
     def command(self):

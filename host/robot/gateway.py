@@ -11,9 +11,8 @@ and the robot's XBee (RadioSerial, its persisted state in the state directory's
 Everything the robot decides is RobotApp's; this module only carries events in and what the core
 asks out, at once (a stop is written to the base in the same callback that decided it).
 
-The room's radio address: configured, or "auto": frames go out by broadcast until the room's
-radio has proved itself (a CHALLENGE that echoes our fresh SYN nonce, or a fresh data frame in a
-session we made: neither can be replayed or forged without the key), then to that address.
+The room's radio address: configured, or "auto" (host.radio.endpoint.PeerLearningEndpoint).
+The same RobotApp and endpoint run under MicroPython in host/robot/mpy_main.py.
 """
 
 from __future__ import annotations
@@ -26,7 +25,7 @@ from typing import Any
 from host import logs
 from host.boards.session import READY, Fault, StateChanged, Telemetry
 from host.gateway.service import Service
-from host.radio.endpoint import RadioEndpoint
+from host.radio.endpoint import PeerLearningEndpoint
 from host.radio.serial_io import RadioSerial
 from host.radio.state_file import StateFile, StateFileError
 from host.reactor import NEVER, NOW
@@ -34,7 +33,7 @@ from host.statedir import StateError
 from protocol.wire import messages as M
 from protocol.wire import xbee as X
 
-from .app import RobotApp
+from .app import RobotApp, app_config
 from .base import BaseSession, Connected, Lost
 from .serial_io import BaseSerial
 
@@ -42,29 +41,6 @@ ROOM_LINK_ID = 1  # the radio's link ids: the room gateway signs as 1, the robot
 ROBOT_LINK_ID = 2
 RADIO_STATE_FILE = "radio-robot.json"
 STATUS_PERIOD_S = 0.5
-
-
-class PeerLearningEndpoint(RadioEndpoint):
-    """A RadioEndpoint whose peer address may be learnt ("auto"): see the module docstring."""
-
-    def __init__(self, *args: Any, learn: bool = False, **kw: Any) -> None:
-        super().__init__(*args, **kw)
-        self.learning = learn
-        self.learnt: bytes | None = None
-
-    def _rf(self, payload: bytes, src64: bytes | None, now: float) -> None:
-        before = (self.stats.accepted, self.sessions.stats.handshakes)
-        super()._rf(payload, src64, now)
-        if self.learning and src64 and (self.stats.accepted,
-                                        self.sessions.stats.handshakes) != before:  # fmt: skip
-            self.dest64 = self.learnt = bytes(src64)
-            self.learning = False
-
-
-def app_config(settings: Any) -> dict:
-    """The core's plain config (what a MicroPython main loop reads from JSON) from the TOML."""
-    return {"base": settings.base.as_dict(), "safety": settings.safety.as_dict(),
-            "follower": settings.follower.as_dict()}  # fmt: skip
 
 
 class RobotGateway:

@@ -5,6 +5,7 @@
     data = port.read(20)               # waits at most 20 ms; b"" when nothing (or the port is down)
     port.write(data, 200)              # False (and the port closed) if it could not be written
     port.close()
+    port.watch(poller)                 # keep this port's descriptor in a caller's select.poll
 
 What it does: open(path, "r+b") (MicroPython's unix port has no os.open/fcntl, but its open()
 returns a FileIO with a file descriptor), termios raw mode (8 data bits, no parity, no echo, no
@@ -76,10 +77,23 @@ class SerialPort:
         self._next_try = None  # None: try at the next maintain()
         self._wait = reopen_min_s
         self._buf = bytearray(chunk)  # reads land here: no allocation when nothing arrived
+        self._watcher = None  # a caller's select.poll: the open port is registered in it
 
     @property
     def connected(self):
         return self._f is not None
+
+    def watch(self, poller):
+        """Keep the port's file in `poller` (POLLIN) while it is open: one poll for many ports."""
+        self._watcher = poller
+        if self._f is not None:
+            poller.register(self._f, select.POLLIN)
+
+    def owns(self, obj):
+        """Whether a poll result's object (MicroPython: the file; CPython: its descriptor) is
+        this port's."""
+        f = self._f
+        return f is not None and (obj is f or obj == f.fileno())
 
     def next_deadline(self):
         """When maintain() will next try to open (None while open or when it may try now)."""
@@ -122,6 +136,8 @@ class SerialPort:
         self._f = f
         self._poll = p
         self._wpoll = w
+        if self._watcher is not None:
+            self._watcher.register(f, select.POLLIN)
 
     def _fail(self, why, now):
         self.failures += 1
@@ -137,6 +153,11 @@ class SerialPort:
         self._poll = None
         self._wpoll = None
         if f is not None:
+            if self._watcher is not None:
+                try:
+                    self._watcher.unregister(f)
+                except _ERRORS + (KeyError, ValueError):
+                    pass
             try:
                 f.close()
             except _ERRORS:

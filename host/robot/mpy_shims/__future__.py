@@ -1,0 +1,3 @@
+"""`from __future__ import annotations` under MicroPython (its compiler ignores annotations)."""
+
+annotations = True
