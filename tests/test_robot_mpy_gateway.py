@@ -1,0 +1,206 @@
+"""The robot gateway's whole main loop under the real `micropython` (host/robot/mpy_main.py), in
+the heap given here, against the emulated home's ptys.
+
+The room is played by the test exactly as for `nightstand robot run` (tests/test_robot_gateway.py:
+the same Room, signed with the key `nightstand robot init` wrote, fixes from the emulator's truth),
+and every check is against the emulator's truth.  The full mission (the room gateway, the sim and
+this gateway as three processes: `make demo ROBOT=micropython`) is the slow test at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from test_robot_gateway import GOAL, START, Room, drive_until_moving, nightstand, setpoint
+
+from host import logs
+from host.robot import mpy_build
+from host.statedir import read_key
+from protocol.wire import messages as M
+from sim_devices.home import Home
+from sim_devices.nightstand_board import hand_mv
+
+ROOT = Path(__file__).resolve().parent.parent
+# The heap the gateway runs in (micropython -X heapsize).  The issue's target is 256K (an RP2350,
+# or an ESP32 without PSRAM); on this 64-bit unix port the imported code alone is ~270 KB, see the
+# module docstring of host/robot/mpy_main.py for the figures.
+HEAP = "384K"
+HEAP_BYTES = 384 * 1024
+
+
+class MpyRobot:
+    """The MicroPython gateway process and its JSON log (stderr)."""
+
+    def __init__(self, folder: Path, heap: str = HEAP) -> None:
+        self.folder = folder
+        self.log_path = folder / "stderr.log"
+        self._log = open(self.log_path, "w")  # noqa: SIM115 (the child's lifetime)
+        argv = mpy_build.gateway_command(folder / "robot.toml", heap)
+        self.proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=self._log)
+
+    def events(self, name: str | None = None) -> list[dict]:
+        return logs.read_events(self.log_path, name)
+
+    def status(self) -> dict:
+        return json.loads((self.folder / "state" / "status.json").read_text())
+
+    def stop(self) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)  # what stops it safely (no SIGTERM handler)
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._log.close()
+        return self.proc.returncode
+
+
+@pytest.fixture
+def rig(tmp_path):
+    home = Home("paper").start()
+    robot = room = None
+    try:
+        devices = tmp_path / "devices.toml"
+        devices.write_text(home.device_map_toml())
+        r = nightstand("robot", "init", str(tmp_path / "robot"), "--devices", str(devices))
+        assert r.returncode == 0, r.stderr
+        key = read_key(tmp_path / "robot" / "radio.key")
+        robot = MpyRobot(tmp_path / "robot")
+        room = Room(home, key)
+        room.run_until(lambda: room.pose is not None, 20, "the first ROBOT_POSE")
+        yield home, robot, room
+    finally:
+        if room is not None:
+            room.close()
+        if robot is not None:
+            robot.stop()
+        home.stop()
+
+
+def test_drives_a_path_to_its_end_then_sigint_stops_the_base(rig):
+    home, robot, room = rig
+    started = robot.events("started")[0]
+    assert started["implementation"] == "micropython"
+    pid = room.send_path([START, GOAL])
+    room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 30, "arrival")
+    x, y, _ = room.truth()
+    err = math.hypot(x - GOAL[0], y - GOAL[1])
+    assert err < 0.10, f"arrived {err:.3f} m from the goal (truth)"
+    assert home.world.truth()["collisions"] == 0
+    trips = [e for e in robot.events("trip") if e["reason"] == "arrived"]
+    assert trips and trips[-1]["path_id"] == pid and trips[-1]["avg_speed_mps"] > 0.25
+    # the status file is the CPython gateway's: `nightstand robot status` reads it
+    room.run_until(lambda: robot.status()["sections"]["robot"]["follower"].startswith("arrived"), 3,
+                   "status: arrived")  # fmt: skip
+    st = robot.status()
+    assert all(d["connected"] for d in st["devices"].values()), st["devices"]
+    assert "(learnt)" in st["sections"]["radio"]["peer"]
+    out = nightstand("robot", "status", "--state-dir", str(robot.folder / "state"))
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "arrived" in out.stdout
+    # a second trip, stopped by SIGINT mid-drive: the base is told STOP at once
+    pid2 = room.send_path([room.truth()[:2], START])
+    room.run_until(lambda: room.flags(pid2) & M.ROBOT_POSE_FLAG_FOLLOWING, 5, "following")
+    room.run_until(lambda: abs(setpoint(home)[0]) >= 0.2, 10, "0.2 m/s")
+    t0 = time.monotonic()
+    robot.proc.send_signal(signal.SIGINT)
+    while setpoint(home)[0] != 0.0:
+        assert time.monotonic() - t0 < 1.0, "the base was not stopped within 1 s of SIGINT"
+        time.sleep(0.001)
+    told = time.monotonic() - t0
+    rc = robot.proc.wait(5)
+    stopped = robot.events("stopped")[-1]
+    print(f"MicroPython gateway ({HEAP} heap): base told STOP {told * 1000:.0f} ms after SIGINT; "
+          f"heap peak (live, after a collection) {stopped['heap_peak']} bytes; "
+          f"longest pass {stopped['max_pass_ms']} ms over {stopped['passes']} passes")  # fmt: skip
+    assert told <= 0.2
+    assert rc == 0 and robot.events("base_stopped")
+    assert robot.status()["stopped"] == "signal SIGINT"
+    assert 0 < stopped["heap_peak"] < HEAP_BYTES
+
+
+def test_radio_cut_stops_the_base_and_the_trip_resumes(rig):
+    home, robot, room = rig
+    pid = drive_until_moving(room, 0.25)
+    room.sending = False
+    t0 = time.monotonic()
+    while setpoint(home)[0] != 0.0:
+        assert time.monotonic() - t0 < 1.5, "still driving 1.5 s into the radio cut"
+        time.sleep(0.005)
+    told = time.monotonic() - t0
+    print(f"radio cut: the MicroPython gateway told the base STOP after {told * 1000:.0f} ms "
+          "(radio_timeout_s 0.5 s)")  # fmt: skip
+    assert told < 0.5 + 0.2  # the timeout, then one pass of the loop and the serial line
+    time.sleep(1.0)
+    room.sending = True
+    room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 30, "arrival after")
+    assert any(e["reason"] == "radio_silent" for e in robot.events("safety_stop"))
+
+
+def test_door_touch_on_the_nightstand_reaches_the_room(rig):
+    home, robot, room = rig
+    board = home.devices["nightstand"]
+    room.run_until(lambda: robot.status()["devices"]["nightstand"]["connected"], 10,
+                   "the nightstand board")  # fmt: skip
+    board.set_ir_mv(hand_mv(True))  # a hand held at the IR sensor: the door toggles
+    room.run_until(lambda: any(n == "NIGHTSTAND_EVENT" for _, n, _ in room.received), 5,
+                   "NIGHTSTAND_EVENT")  # fmt: skip
+    board.set_ir_mv(hand_mv(False))
+    ev = [f for _, n, f in room.received if n == "NIGHTSTAND_EVENT"][0]
+    assert ev["event"] == M.ENUMS["NightstandEvent"]["DOOR_OPENED"]
+    assert ev["cause"] == M.CAUSE_IR_TOUCH
+
+
+def test_a_bad_config_is_one_line_and_exit_2(tmp_path):
+    folder = tmp_path / "robot"
+    r = nightstand("robot", "init", str(folder))
+    assert r.returncode == 0, r.stderr
+    toml = (folder / "robot.toml").read_text()
+    (folder / "robot.toml").write_text(toml.replace("max_speed_mps = 0.5", "max_speed_mps = 3.0"))
+    with pytest.raises(Exception, match=r"robot.toml: base.max_speed_mps = 3.0"):
+        mpy_build.gateway_command(folder / "robot.toml", HEAP)  # checked on CPython first
+    # a robot.json MicroPython reads itself: the same one-line error, from the same reader
+    data = {"devices": {"pioneer": "/dev/null", "nightstand": "/dev/null",
+                        "xbee_robot": "/dev/null"},
+            "radio": {"key_file": "radio.key"}, "base": {"max_speed_mps": 3.0}}  # fmt: skip
+    (folder / "robot.json").write_text(json.dumps(data))
+    mpy_build.build()
+    proc = subprocess.run(
+        ["env", f"MICROPYPATH={mpy_build.DEFAULT_OUT}", mpy_build.micropython_exe(), "-X",
+         f"heapsize={HEAP}", "-m", "host.robot.mpy_main", str(folder / "robot.json")],
+        cwd=ROOT, capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.splitlines()[-1] == (
+        f"nightstand robot: {folder / 'robot.json'}: base.max_speed_mps = 3.0: must be at most 1.0"
+    ), proc.stderr
+
+
+@pytest.mark.slow  # ~2 min: the sim, the room gateway and this one as three processes
+def test_the_full_mission_with_the_robot_gateway_under_micropython(tmp_path):
+    out = tmp_path / "demo"
+    proc = subprocess.run(
+        [sys.executable, "-m", "demo.run", "--robot", "micropython", "--robot-heap", HEAP,
+         "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True, timeout=400,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    seq = summary["mission_sequence"]
+    # the nightstand came to the bedside and went home
+    assert seq[:2] == ["TO_BEDSIDE", "AT_BEDSIDE"] and seq[-1] == "AT_BASE", seq
+    assert summary["success"] and summary["collisions"] == 0
+    events = logs.read_events(out / "robot.log")
+    assert [e for e in events if e["event"] == "started"][0]["implementation"] == "micropython"
+    stopped = [e for e in events if e["event"] == "stopped"][-1]
+    assert stopped["reason"] == "signal SIGINT" and 0 < stopped["heap_peak"] < HEAP_BYTES
+    print(f"full mission under MicroPython ({HEAP} heap): heap peak {stopped['heap_peak']} "
+          f"bytes; dispatch to arrival {summary['dispatch_to_arrival_s']:.1f} s")  # fmt: skip
