@@ -5,6 +5,9 @@
   the compiler's heap on import).
 - Heap kept and bytes allocated by importing the core, .mpy vs .py.
 - Bytes allocated per SIP by BaseSession (feed + events + poll), next to the P2OS decoder's share.
+- The robot gateway's main loop (host/robot/mpy_main.py): the smallest heap its modules load in,
+  imported largest first with a collection after each (what mpy_main does), next to the same
+  modules imported in their natural order (the baseline), and what stays allocated.
 """
 
 from __future__ import annotations
@@ -42,8 +45,44 @@ def smallest_heap_kb(path: Path, script: str, lo: int = 16, hi: int = 4096) -> i
     return hi
 
 
+ORDERED = "from host.robot import mpy_main as m; m.load_cores()"
+NATURAL = "import host.robot.mpy_gateway"
+
+
+def _code(heap_kb: int, code: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, MICROPYPATH=str(mpy_build.DEFAULT_OUT))
+    return subprocess.run([str(EXE), "-X", f"heapsize={heap_kb}K", "-c", code], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+
+
+def smallest_code_heap_kb(code: str, lo: int = 64, hi: int = 2048) -> int:
+    """Bisect the smallest heap (KB, 4 KB steps) in which `micropython -c code` exits 0."""
+    if _code(hi, code).returncode != 0:
+        raise RuntimeError(f"{code!r} fails even with a {hi} KB heap")
+    while hi - lo > 4:
+        mid = (lo + hi) // 2 // 4 * 4
+        if _code(mid, code).returncode == 0:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def gateway_heaps() -> None:
+    ordered = smallest_code_heap_kb(ORDERED)
+    natural = smallest_code_heap_kb(NATURAL)
+    kept = _code(2048, ORDERED + "; import gc; gc.collect(); print(gc.mem_alloc())")
+    print("# the robot gateway's main loop (host/robot/mpy_main.py): its modules' import")
+    print(f"smallest heap, largest first + collections  {ordered:6d} KB")
+    print(f"smallest heap, natural order (baseline)     {natural:6d} KB   "
+          f"({natural / ordered:.2f}x)")  # fmt: skip
+    print(f"kept after the imports                      {int(kept.stdout) // 1024:6d} KB   "
+          "(target board heap: 256 KB)")  # fmt: skip
+
+
 def main() -> None:
     mpy_build.build()
+    gateway_heaps()
     tree = mpy_build.DEFAULT_OUT
     script = "tests/mpy/check_robot.py"
     mpy_kb = smallest_heap_kb(tree, script)

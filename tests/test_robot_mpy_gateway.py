@@ -85,10 +85,21 @@ def rig(tmp_path):
         home.stop()
 
 
-def test_drives_a_path_to_its_end_then_sigint_stops_the_base(rig):
+def test_door_touch_a_path_by_truth_then_sigint_stops_the_base(rig):
     home, robot, room = rig
     started = robot.events("started")[0]
     assert started["implementation"] == "micropython"
+    # the nightstand board's session runs here too: a hand at the IR sensor reaches the room
+    board = home.devices["nightstand"]
+    room.run_until(lambda: robot.status()["devices"]["nightstand"]["connected"], 10,
+                   "the nightstand board")  # fmt: skip
+    board.set_ir_mv(hand_mv(True))  # a hand held at the IR sensor: the door toggles
+    room.run_until(lambda: any(n == "NIGHTSTAND_EVENT" for _, n, _ in room.received), 5,
+                   "NIGHTSTAND_EVENT")  # fmt: skip
+    board.set_ir_mv(hand_mv(False))
+    ev = [f for _, n, f in room.received if n == "NIGHTSTAND_EVENT"][0]
+    assert ev["event"] == M.ENUMS["NightstandEvent"]["DOOR_OPENED"]
+    assert ev["cause"] == M.CAUSE_IR_TOUCH
     pid = room.send_path([START, GOAL])
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 30, "arrival")
     x, y, _ = room.truth()
@@ -143,20 +154,6 @@ def test_radio_cut_stops_the_base_and_the_trip_resumes(rig):
     room.sending = True
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 30, "arrival after")
     assert any(e["reason"] == "radio_silent" for e in robot.events("safety_stop"))
-
-
-def test_door_touch_on_the_nightstand_reaches_the_room(rig):
-    home, robot, room = rig
-    board = home.devices["nightstand"]
-    room.run_until(lambda: robot.status()["devices"]["nightstand"]["connected"], 10,
-                   "the nightstand board")  # fmt: skip
-    board.set_ir_mv(hand_mv(True))  # a hand held at the IR sensor: the door toggles
-    room.run_until(lambda: any(n == "NIGHTSTAND_EVENT" for _, n, _ in room.received), 5,
-                   "NIGHTSTAND_EVENT")  # fmt: skip
-    board.set_ir_mv(hand_mv(False))
-    ev = [f for _, n, f in room.received if n == "NIGHTSTAND_EVENT"][0]
-    assert ev["event"] == M.ENUMS["NightstandEvent"]["DOOR_OPENED"]
-    assert ev["cause"] == M.CAUSE_IR_TOUCH
 
 
 def test_a_bad_config_is_one_line_and_exit_2(tmp_path):

@@ -15,11 +15,15 @@ run unchanged on CPython and the `micropython` unix port; no numpy, dataclasses,
   `safety.SpeedGovernor` the speed limit near the person (0.3 m/s within 1 m).
 - `app.RobotApp`       the robot gateway's logic: radio, odometry and board events in; velocity
                        commands, radio messages and log events out (both main loops run it).
-- `config_mpy`         robot.json: JSON read and checked key by key (MicroPython reads JSON).
+- `mpy_main`           the robot gateway's main loop under MicroPython: the same RobotApp, base,
+                       radio and board sessions on one select.poll loop (`mpy_gateway`), with its
+                       state directory and logs (`mpy_state`); robot.json via the settings reader.
+- `config_mpy`         the earlier core check's robot.json (tests/mpy/check_robot_loop.py).
 - `mpy_port.SerialPort` a raw serial device (termios + select.poll), reopened with backoff: the
                        MicroPython stand-in for pyserial (also runs on CPython).
 
-CPython only: `serial_io.BaseSerial` (pyserial adapter around BaseSession); `gateway.RobotGateway`
+CPython only: `serial_io.BaseSerial` (pyserial adapter around BaseSession); `json_config`
+(robot.toml -> robot.json for mpy_main); `gateway.RobotGateway`
 (`nightstand robot run`: RobotApp on the reactor with the board, base and radio); `mpy_build`
 (compiles the MicroPython side to .mpy bytecode in build/mpy, which is what fits a 256 KB heap).
 """

@@ -30,6 +30,16 @@ from .mpy_state import (
     write_json,
 )
 
+
+def _allocated():
+    """Bytes the heap has handed out since start (MicroPython's memory statistics; 0 on CPython)."""
+    if MPY:
+        import micropython
+
+        return micropython.mem_total()
+    return 0
+
+
 ROOM_LINK_ID = 1  # the radio's link ids (host/robot/gateway.py): the room signs as 1
 ROBOT_LINK_ID = 2
 RADIO_STATE_FILE = "radio-robot.json"
@@ -86,6 +96,7 @@ class Gateway:
         self.passes = 0
         self.max_pass_s = 0.0
         self.peak = 0  # the most the heap held (after a collection), sampled with the status
+        self._alloc0 = _allocated()  # bytes allocated so far: the loop's rate is measured from here
         self.app.base_connecting(clock())
 
     # -- the state directory ---------------------------------------------------------------------
@@ -357,6 +368,7 @@ class Gateway:
             40 if rc else 20,
             heap_peak=self.peak,
             passes=self.passes,
+            alloc_per_pass=(_allocated() - self._alloc0) // max(1, self.passes),
             max_pass_ms=round(self.max_pass_s * 1000, 1),
         )
         return rc

@@ -83,7 +83,7 @@ def write_json(path, obj):
     """A temporary file, then rename over the old one: the file is the old or the new one."""
     tmp = "%s.%d.tmp" % (path, pid())
     with open(tmp, "w") as f:
-        f.write(json.dumps(obj))
+        json.dump(obj, f)  # streamed: no string of the whole document on the heap
     os.rename(tmp, path)
 
 
