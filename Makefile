@@ -42,7 +42,7 @@ soak: $(STAMP)
 SCENARIO ?= demo
 BACKEND  ?= python
 ROBOT    ?= cpython
-ROBOT_HEAP ?= 256K
+ROBOT_HEAP ?= 352K
 demo: $(STAMP)
 ifeq ($(BACKEND),avr)
 	$(MAKE) -s -C firmware images

@@ -57,7 +57,7 @@ GRACE_S = 20.0  # after the scenario's end: the last trip may still be finishing
 MOVED_M = 0.02  # the base has started moving once it is this far from where it stood
 ROBOT_RADIUS_M = 0.35  # the P3-AT with its bumpers (for the installer's choice of points)
 ARRIVED_M = 0.15  # a trip's end within this of its goal counts as arrived (the truth)
-MPY_HEAP = "256K"  # a board like an RP2350, or an ESP32 without PSRAM, has about this much
+MPY_HEAP = "352K"  # what the MicroPython robot gateway needs on the 64-bit unix port (README)
 LOG_EVENTS = ("mission", "bed", "plan", "replan", "path", "safety_stop", "nightstand", "arrived",
               "state", "error")  # fmt: skip
 

@@ -28,11 +28,11 @@ from sim_devices.home import Home
 from sim_devices.nightstand_board import hand_mv
 
 ROOT = Path(__file__).resolve().parent.parent
-# The heap the gateway runs in (micropython -X heapsize).  The target is 256K (an RP2350,
-# or an ESP32 without PSRAM); on this 64-bit unix port the imported code alone is ~270 KB, see the
-# module docstring of host/robot/mpy_main.py for the figures.
-HEAP = "384K"
-HEAP_BYTES = 384 * 1024
+# The heap the gateway runs in (micropython -X heapsize).  The target is 256K (an RP2350, or an
+# ESP32 without PSRAM); on this 64-bit unix port its code alone stays at 268 KB and a mission peaks
+# at 308 KB live (README, Known gaps): 352K is what it is held to here.
+HEAP = "352K"
+HEAP_BYTES = 352 * 1024
 
 
 class MpyRobot:

@@ -357,8 +357,7 @@ class RadioEndpoint:
                 elif self.last_tx_failure:
                     ev.reason += "; the radio last reported: " + self.last_tx_failure
             self._events.append(ev)
-        out = self._raw_out
-        self._raw_out = bytearray()
+        out = self._raw_out  # AT frames and handshakes, written before the link's frames
         for frame, deadline in self.link.outgoing_timed():
             for i in range(len(self._held)):
                 if self._held[i][0] is frame:  # a retransmission of a frame still waiting
@@ -370,6 +369,9 @@ class RadioEndpoint:
         if len(self._held) > MAX_HELD:
             self.stats.held_dropped += len(self._held) - MAX_HELD
             self._held = self._held[len(self._held) - MAX_HELD :]
+        if not out and (not self.sessions.up or not self._held):
+            return b""  # the usual case: nothing made on every pass of a main loop
+        self._raw_out = bytearray()
         if not self.sessions.up:
             return bytes(out)
         for frame, deadline, since in self._held:

@@ -30,6 +30,7 @@ REKEY_S = 600.0  # a fresh handshake this often bounds the clock drift a session
 FUTURE_TOLERANCE_S = 0.05  # receiver clock vs the sender's estimate of it (jitter)
 DRIFT_PPM = 200  # two crystals of +-100 ppm
 NOSESSION_INTERVAL_S = 0.2  # at most one NOSESSION per peer this often (no amplification)
+_NOTHING = ()  # what poll() and events() return when empty: nothing allocated
 
 
 def _random_u32(rng):
@@ -158,18 +159,17 @@ class Sessions:
             self.stats.syn_sent += 1
             self._control(E.syn(self._nonce))
         out = self._out
+        if not out:
+            return _NOTHING  # the usual case: no list made on every pass of a main loop
         self._out = []
         return out
 
     def next_deadline(self):
-        times = []
         if self._nonce is None:
             return 0.0
         if self.out_sid is None:
-            times.append(self._syn_due)
-        elif self._rekey_at is not None:
-            times.append(self._rekey_at)
-        return min(times) if times else None
+            return self._syn_due
+        return self._rekey_at
 
     def _control(self, body):
         self._out.append(E.seal(self.mac, self.link_id, E.NO_SESSION, 0, 0, body))
@@ -293,5 +293,7 @@ class Sessions:
 
     def events(self):
         ev = self._events
+        if not ev:
+            return _NOTHING
         self._events = []
         return ev

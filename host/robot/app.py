@@ -45,7 +45,8 @@ from .odometry import PoseFusion
 ROBOT_POSE_PERIOD_S = 0.2  # the contract: ROBOT_POSE every 0.2 s
 CONTROL_PERIOD_S = 0.05  # the follower runs at least this often while a path is live
 SLOW_AHEAD_S = 0.5  # the speed limit is also taken where the robot will be this much later
-PERSON_KNOWN = 0x01  # PERSON flags bit 0: the position is known
+PERSON_KNOWN = 0x01
+_NOTHING = ()  # PERSON flags bit 0: the position is known
 
 # The supervisor's stop reasons as the catalog's StopReason (for MISSION_STATE).
 _STOP_REASONS = {
@@ -161,11 +162,15 @@ class RobotApp:
     # -- what the adapter carries out ----------------------------------------------------------
     def take_radio(self):
         ops = self._out.ops
+        if not ops:
+            return _NOTHING  # the usual pass: no list made
         self._out.ops = []
         return ops
 
     def take_logs(self):
         logs = self._logs
+        if not logs:
+            return _NOTHING
         self._logs = []
         return logs
 

@@ -96,7 +96,7 @@ class Gateway:
         self.passes = 0
         self.max_pass_s = 0.0
         self.peak = 0  # the most the heap held (after a collection), sampled with the status
-        self._alloc0 = _allocated()  # bytes allocated so far: the loop's rate is measured from here
+        self._alloc0 = None  # (bytes allocated, passes) at the first status: the loop's rate
         self.app.base_connecting(clock())
 
     # -- the state directory ---------------------------------------------------------------------
@@ -110,6 +110,12 @@ class Gateway:
         since = old["since"] if old and old["connected"] == connected else time.time()
         self.devices[name] = {"url": url, "connected": connected, "since": since,
                               "state": state, "reason": reason}  # fmt: skip
+
+    def alloc_per_pass(self):
+        """Bytes allocated per pass of the loop since the first status (start-up left out)."""
+        if self._alloc0 is None:
+            return 0
+        return (_allocated() - self._alloc0[0]) // max(1, self.passes - self._alloc0[1])
 
     def write_status(self, now, stopped=None):
         app, ep, s = self.app, self.ep, self.session
@@ -134,6 +140,8 @@ class Gateway:
         if MPY:
             gc.collect()
             self.peak = max(self.peak, gc.mem_alloc())
+        if self._alloc0 is None:
+            self._alloc0 = (_allocated(), self.passes)
         doc = {
             "format": STATUS_FORMAT, "gateway": "robot", "pid": pid(), "started": self.started,
             "written": time.time(), "devices": self.devices,
@@ -148,6 +156,7 @@ class Gateway:
                 "base": {"state": s.state, "velocity": list(s.velocity), "sips": s.stats.sips,
                          "connects": s.stats.connects, "opens": self.base.opens},
                 "micropython": {"heap_peak": self.peak, "passes": self.passes,
+                                "alloc_per_pass": self.alloc_per_pass(),
                                 "max_pass_ms": round(self.max_pass_s * 1000, 1)},
             },
         }  # fmt: skip
@@ -292,25 +301,23 @@ class Gateway:
                 self.log.event("port_unavailable", port.last_error, 30, device=port.path)
         wait = self._deadline(now) - now
         ms = int(wait * 1000) if wait > 0 else 0
-        t0 = clock()
-        if MPY:
-            for obj, _flags in self.poller.ipoll(ms):
-                self._ready(obj, clock())
-        else:
-            for obj, _flags in self.poller.poll(ms):
-                self._ready(obj, clock())
+        busy = 0.0  # the pass's own work, poll's wait left out: the loop's stall
+        for obj, _flags in self.poller.ipoll(ms) if MPY else self.poller.poll(ms):
+            t = clock()
+            self._ready(obj, t)
+            busy += clock() - t
         now = clock()
-        busy = now - t0
         due = self.app.next_deadline()
         if due is not None and now >= due:
             self.app.tick(now)
         self.apply(now)
         self.passes += 1
-        if busy > self.max_pass_s and self.passes > 10:
-            self.max_pass_s = busy  # poll's wait included: the figure is an upper bound
-        if now >= self._next_status:
+        if now >= self._next_status:  # (its collection and file write count as work too)
             self._next_status = now + STATUS_PERIOD_S
             self.write_status(now)
+        busy += clock() - now
+        if busy > self.max_pass_s and self.passes > 10:  # start-up left out
+            self.max_pass_s = busy
 
     def _ready(self, obj, now):
         for port in self.ports:
@@ -368,7 +375,7 @@ class Gateway:
             40 if rc else 20,
             heap_peak=self.peak,
             passes=self.passes,
-            alloc_per_pass=(_allocated() - self._alloc0) // max(1, self.passes),
+            alloc_per_pass=self.alloc_per_pass(),
             max_pass_ms=round(self.max_pass_s * 1000, 1),
         )
         return rc
