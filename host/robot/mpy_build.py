@@ -11,9 +11,14 @@ source tree on the MicroPython import path.
 
 MicroPython packages live in one directory each: once `host` is found in build/mpy, `host.radio`
 must be there too.  So every MicroPython-compatible package the robot gateway can import is
-compiled, not only host/robot; the CPython-only adapters are left out (importing one under
-MicroPython must fail plainly, not half-work).  A module is recompiled when its source is newer
-than its .mpy or mpy-cross changed.
+compiled, not only host/robot: host.config and host.gateway.settings (robot.json is read by the
+gateway's own reader), host.boards.session, and two stand-ins at the top of the tree for the
+`__future__` and `typing` imports of the board session.  The CPython-only adapters are left out
+(importing one under MicroPython must fail plainly, not half-work).  A module is recompiled when
+its source is newer than its .mpy or mpy-cross changed.
+
+`gateway_command(robot.toml, heap)` is the command line that runs the robot gateway under
+MicroPython (host/robot/mpy_main.py): the tree built, robot.json written beside the TOML.
 """
 
 from __future__ import annotations

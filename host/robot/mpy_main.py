@@ -1,4 +1,4 @@
-"""The robot gateway's main loop under MicroPython (the unix port; CPython runs it too).
+"""The robot gateway's main loop under MicroPython (the unix port).
 
     python -m host.robot.json_config robot.toml          # once, on CPython: robot.json beside it
     python -m host.robot.mpy_build                       # once: the .mpy tree in build/mpy
