@@ -144,7 +144,7 @@ def test_follows_an_l_shaped_path_to_the_goal(tmp_path, odo):
             # The odometry alone would have ended far off: the fixes did the correcting.
             odo_pose = rig.emu.odometry()
             c = rig.fusion.stats
-            assert c["accepted"] > 20
+            assert c.accepted > 20
             true_start_to_end = math.hypot(true.x - START.x, true.y - START.y)
             odo_start_to_end = math.hypot(odo_pose.x, odo_pose.y)
             odo_heading_err = abs(wrap_angle(odo_pose.theta - (true.theta - START.theta)))

@@ -362,7 +362,7 @@ def test_rejections_name_their_reason():
     assert f.add_fix(3.0, 0, 0, None) == "needs_heading"
     assert f.add_fix(3.0, 0, 0, 0, confidence=0.01) == "confidence"
     assert f.add_fix(3.0, float("nan"), 0, 0) == "not_finite"
-    assert f.stats["rejected"] == {
+    assert f.stats.rejected == {
         "no_odometry": 1, "too_old": 1, "future": 1, "needs_heading": 1, "confidence": 1,
         "not_finite": 1,
     }  # fmt: skip

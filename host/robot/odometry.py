@@ -33,6 +33,8 @@ history), "future" (newer than the newest odometry by more than max_lead_s: cloc
 
 import math
 
+from protocol.wire.stats import Counters
+
 from .angles import finite, wrap_angle
 
 _INF = float("inf")
@@ -53,6 +55,19 @@ def correction_for(world, odo):
     c = math.cos(cth)
     s = math.sin(cth)
     return (world[0] - (c * odo[0] - s * odo[1]), world[1] - (s * odo[0] + c * odo[1]), cth)
+
+
+class FusionStats(Counters):
+    """Fixes accepted, re-initialisations, and the rejected ones by reason ({reason: count})."""
+
+    def __init__(self):
+        Counters.__init__(self, ("accepted", "reinitialised"))
+        self.rejected = {}
+
+    def as_dict(self):
+        out = dict(self.__dict__)
+        out["rejected"] = dict(self.rejected)
+        return out
 
 
 class PoseFusion:
@@ -84,7 +99,7 @@ class PoseFusion:
         self.correction = None  # (cx, cy, cth), None until the first fix or reset()
         self.fix_time = None
         self.last_innovation = None  # (dx, dy, dth) of the last accepted fix
-        self.stats = {"accepted": 0, "reinitialised": 0, "rejected": {}}
+        self.stats = FusionStats()
         # (t, x, y, th unwrapped, path length so far, turn so far), oldest first
         self._hist = []
         self._fix_s = 0.0  # path length / turn at the last accepted fix
@@ -157,7 +172,7 @@ class PoseFusion:
 
     # -- fixes ----------------------------------------------------------------------------------
     def _reject(self, reason):
-        r = self.stats["rejected"]
+        r = self.stats.rejected
         r[reason] = r.get(reason, 0) + 1
         return reason
 
@@ -216,7 +231,7 @@ class PoseFusion:
         self.correction = correction_for(new, odo)
         self.last_innovation = (ex, ey, eth)
         self._mark(at, t)
-        self.stats["accepted"] += 1
+        self.stats.accepted += 1
         return "accepted"
 
     def _jump(self, fix, odo, at, t):
@@ -226,7 +241,7 @@ class PoseFusion:
         self._rejected = self._rejected[-self.reinit_after :]
         if len(self._rejected) >= self.reinit_after and self._consistent():
             self._accept_hard(fix, odo, at, t)
-            self.stats["reinitialised"] += 1
+            self.stats.reinitialised += 1
             return "reinitialised"
         return self._reject("jump")
 
@@ -249,7 +264,7 @@ class PoseFusion:
         self.last_innovation = None
         self._rejected = []
         self._mark(at, t)
-        self.stats["accepted"] += 1
+        self.stats.accepted += 1
 
     def _mark(self, at, t):
         if self.fix_time is None or t > self.fix_time:

@@ -139,7 +139,7 @@ def fusion_scenario():
             fix = pending.pop(0)[1]
             result = f.add_fix(fix[0], fix[1], fix[2], fix[3], fix[4])
             emit("fusion", [t, result, f.pose, f.fix_age(t), list(truth)])
-    emit("fusion", ["stats", f.stats])
+    emit("fusion", ["stats", f.stats.as_dict()])
 
 
 def follower_scenario():
