@@ -54,6 +54,10 @@ NP_802 = X.NP_802
 ZIGBEE = X.ZIGBEE
 IEEE802 = X.IEEE802
 
+# The link ids each gateway signs with (the room's frames carry 1, the robot's 2).
+ROOM_LINK_ID = 1
+ROBOT_LINK_ID = 2
+
 # Radio link timing: the first retransmission after 100 ms (well above a normal radio round trip),
 # doubling to 500 ms, 6 tries: a command fails after ~1.7 s without any ACK.
 RTO_MS = 100

@@ -25,7 +25,7 @@ from typing import Any
 from host import logs
 from host.boards.session import READY, Fault, StateChanged, Telemetry
 from host.gateway.service import Service
-from host.radio.endpoint import PeerLearningEndpoint
+from host.radio.endpoint import ROBOT_LINK_ID, ROOM_LINK_ID, PeerLearningEndpoint
 from host.radio.serial_io import RadioSerial
 from host.radio.state_file import StateFile, StateFileError
 from host.reactor import NEVER, NOW
@@ -35,11 +35,9 @@ from protocol.wire import xbee as X
 
 from .app import RobotApp, app_config
 from .base import BaseSession, Connected, Lost
+from .mpy_state import RADIO_STATE_FILE
 from .serial_io import BaseSerial
 
-ROOM_LINK_ID = 1  # the radio's link ids: the room gateway signs as 1, the robot as 2
-ROBOT_LINK_ID = 2
-RADIO_STATE_FILE = "radio-robot.json"
 STATUS_PERIOD_S = 0.5
 
 

@@ -11,7 +11,7 @@ import sys
 import time
 
 from host.boards.session import READY, BoardSession, Fault, NoHello, StateChanged, Telemetry
-from host.radio.endpoint import PeerLearningEndpoint
+from host.radio.endpoint import ROBOT_LINK_ID, ROOM_LINK_ID, PeerLearningEndpoint
 from protocol.wire import messages as M
 from protocol.wire import xbee as X
 
@@ -20,6 +20,7 @@ from .base import BaseSession, Connected, Lost
 from .mpy_port import SerialPort
 from .mpy_state import (
     MPY,
+    RADIO_STATE_FILE,
     clock,
     exists,
     join,
@@ -40,9 +41,6 @@ def _allocated():
     return 0
 
 
-ROOM_LINK_ID = 1  # the radio's link ids (host/robot/gateway.py): the room signs as 1
-ROBOT_LINK_ID = 2
-RADIO_STATE_FILE = "radio-robot.json"
 STATUS_FILE = "status.json"  # host/gateway/status.py's format 1
 STATUS_FORMAT = 1
 STATUS_PERIOD_S = 0.5

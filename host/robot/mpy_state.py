@@ -13,6 +13,7 @@ import sys
 import time
 
 MPY = sys.implementation.name == "micropython"
+RADIO_STATE_FILE = "radio-robot.json"  # the robot's radio state in its state directory (both loops)
 
 if MPY:
     _T0 = time.ticks_us()
