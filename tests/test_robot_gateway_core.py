@@ -20,7 +20,7 @@ import sys
 
 from host.radio.endpoint import RadioMessage
 from host.radio.paths import path_crc, split_chunks
-from host.robot.app import RobotApp
+from host.robot.app import RobotApp, Send
 from host.robot.base import Connected, Odometry
 from protocol.wire import messages as M
 from protocol.wire.frame import Frame
@@ -97,8 +97,8 @@ def main():
                                                 "goal_theta_mrad": 0, "flags": 0}, True), t)
         app.tick(t)
         for op in app.take_radio():
-            if op[0] == "send":
-                sent.append((t, op[1], op[2]))
+            if isinstance(op, Send):
+                sent.append((t, op.name, op.fields))
         if arrived is None and app.follower.state == "arrived":
             arrived = t
             radio_on = False  # then the room falls silent
@@ -111,7 +111,7 @@ def main():
     poses = [s[2] for s in sent if s[1] == "ROBOT_POSE"]
     missions = [s for s in sent if s[1] == "MISSION_STATE"]
     logs = app.take_logs()
-    trips = [l[2] for l in logs if l[0] == "trip"]
+    trips = [l.fields for l in logs if l.name == "trip"]
     print(json.dumps({
         "arrived": arrived, "x": sim.x, "y": sim.y, "statuses": statuses,
         "pose_flags": [p["flags"] for p in poses][-3:], "pose_count": len(poses),
@@ -164,10 +164,10 @@ class Rig:
 
     def __init__(self) -> None:
         from host.radio.endpoint import RadioMessage
-        from host.robot.app import RobotApp
+        from host.robot.app import RobotApp, Send
         from host.robot.base import Connected
 
-        self.Connected = Connected
+        self.Connected, self.Send = Connected, Send
         from protocol.wire import messages as M
         from protocol.wire.frame import Frame
 
@@ -195,8 +195,8 @@ class Rig:
         if self.app.take_halt():
             self.halts.append(self.t)
         for op in self.app.take_radio():
-            if op[0] == "send":
-                self.sent.append((self.t, op[1], op[2]))
+            if isinstance(op, self.Send):
+                self.sent.append((self.t, op.name, op.fields))
 
     def path(self, pid: int, pts: list[tuple[int, int]]) -> None:
         from host.radio.paths import path_crc, split_chunks

@@ -10,8 +10,8 @@
 then the adapter carries out what the core asks, after every call:
     app.halt_now                              # True: P2OS STOP at once (then cleared by take())
     app.velocity                              # (mm/s, deg/s) setpoint for the base
-    for op in app.take_radio(): ...           # ("send", name, fields) / ("ack", message, status)
-    for name, reason, fields in app.take_logs(): ...
+    for op in app.take_radio(): ...           # Send(name, fields) / Ack(message, status)
+    for ev in app.take_logs(): ...            # LogEvent(name, reason, fields, warning)
 
 The core owns PoseFusion, PathFollower, SafetySupervisor, SpeedGovernor, PathReceiver and
 PeerClock (the radio contract: HEARTBEAT, POSE_FIX, PERSON, paths and STOP in; ROBOT_POSE,
@@ -94,6 +94,46 @@ def _section(cfg, name):
     return out
 
 
+# -- what the core asks the adapter to do ---------------------------------------------------------
+class Send:
+    """A message for the room: the adapter calls endpoint.send(name, fields)."""
+
+    def __init__(self, name, fields):
+        self.name = name
+        self.fields = fields
+
+    def __repr__(self):
+        return "Send(%s, %r)" % (self.name, self.fields)
+
+
+class Ack:
+    """A command from the room, acted on: the adapter calls endpoint.ack(message, status)."""
+
+    def __init__(self, message, status):
+        self.message = message
+        self.status = status
+
+    def __repr__(self):
+        return "Ack(%s, %d)" % (self.message.name, self.status)
+
+
+_WARNINGS = ("safety_stop", "forgery_alarm")
+
+
+class LogEvent:
+    """A log line: `name`, its `reason` and plain `fields`; `warning` for a safety stop or a
+    forgery alarm (logged at WARNING, the rest at INFO)."""
+
+    def __init__(self, name, reason, fields):
+        self.name = name
+        self.reason = reason
+        self.fields = fields
+        self.warning = name in _WARNINGS
+
+    def __repr__(self):
+        return "LogEvent(%s: %s %r)" % (self.name, self.reason, self.fields)
+
+
 class _Outbox:
     """What PathReceiver sends and ACKs, kept for the adapter (the core touches no endpoint)."""
 
@@ -101,10 +141,10 @@ class _Outbox:
         self.ops = []
 
     def send(self, name, fields=None):
-        self.ops.append(("send", name, fields or {}))
+        self.ops.append(Send(name, fields or {}))
 
     def ack(self, message, status=M.ACK_STATUS_OK):
-        self.ops.append(("ack", message, status))
+        self.ops.append(Ack(message, status))
 
 
 class RobotApp:
@@ -180,7 +220,7 @@ class RobotApp:
         return h
 
     def _log(self, name, reason, fields):
-        self._logs.append((name, reason, fields))
+        self._logs.append(LogEvent(name, reason, fields))
 
     # -- safety ----------------------------------------------------------------------------------
     def _safety(self, ev):

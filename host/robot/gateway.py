@@ -33,7 +33,7 @@ from host.statedir import StateError
 from protocol.wire import messages as M
 from protocol.wire import xbee as X
 
-from .app import RobotApp, app_config
+from .app import RobotApp, Send, app_config
 from .base import BaseSession, Connected, Lost
 from .mpy_state import RADIO_STATE_FILE
 from .serial_io import BaseSerial
@@ -106,14 +106,14 @@ class RobotGateway:
             s.set_velocity(v, w)
         self.base.write(s.poll(now))
         for op in app.take_radio():
-            if op[0] == "send":
-                self.ep.send(op[1], op[2])
+            if isinstance(op, Send):
+                self.ep.send(op.name, op.fields)
             else:
-                self.ep.ack(op[1], op[2])
+                self.ep.ack(op.message, op.status)
         self.radio.write(self.ep.poll(now))
-        for name, reason, fields in app.take_logs():
-            level = logging.WARNING if name in ("safety_stop", "forgery_alarm") else logging.INFO
-            logs.event(self.log, name, reason=reason, level=level, **fields)
+        for ev in app.take_logs():
+            level = logging.WARNING if ev.warning else logging.INFO
+            logs.event(self.log, ev.name, reason=ev.reason, level=level, **ev.fields)
         nxt = app.next_deadline()
         self.reactor.update_timer(self.core_timer, NEVER if nxt is None else max(nxt, now))
 

@@ -15,7 +15,7 @@ from host.radio.endpoint import ROBOT_LINK_ID, ROOM_LINK_ID, PeerLearningEndpoin
 from protocol.wire import messages as M
 from protocol.wire import xbee as X
 
-from .app import RobotApp
+from .app import RobotApp, Send
 from .base import BaseSession, Connected, Lost
 from .mpy_port import SerialPort
 from .mpy_state import (
@@ -173,21 +173,16 @@ class Gateway:
         else:
             s.set_velocity(v, w)
         self.base.write(s.poll(now), 200, now)
-        ops = app.take_radio()
-        if ops:
-            for op in ops:
-                if op[0] == "send":
-                    ep.send(op[1], op[2])
-                else:
-                    ep.ack(op[1], op[2])
+        for op in app.take_radio():
+            if isinstance(op, Send):
+                ep.send(op.name, op.fields)
+            else:
+                ep.ack(op.message, op.status)
         self.radio.write(ep.poll(now), 200, now)
         if self.board_port.connected:
             self.board_port.write(self.board.poll(now), 200, now)
-        logs = app.take_logs()
-        if logs:
-            for name, reason, fields in logs:
-                warn = name == "safety_stop" or name == "forgery_alarm"
-                self.log.event(name, reason, 30 if warn else 20, **fields)
+        for ev in app.take_logs():
+            self.log.event(ev.name, ev.reason, 30 if ev.warning else 20, **ev.fields)
 
     # -- events in -------------------------------------------------------------------------------
     def _on_base(self, now):
