@@ -185,6 +185,8 @@ def test_follower_stops_off_path_far_start_and_on_command():
     assert fresh(f, 0.2, (1.0, 0.0, 0.0)) == (0.0, 0.0)  # a new path is needed
     f.set_path([(2, 2), (3, 2)])
     assert fresh(f, 0.3, (0.0, 0.0, 0.0)) == (0.0, 0.0) and f.reason == "off_path"
+    # refused for good: a pose that later comes near its start does not start it (a new path does)
+    assert fresh(f, 0.35, (2.0, 2.0, 0.0)) == (0.0, 0.0) and f.state == "stopped"
     f.set_path([(0, 0), (3, 0)])
     fresh(f, 0.4, (0.0, 0.0, 0.0))
     f.stop()
