@@ -61,6 +61,7 @@ NEAR_SPEED_MPS = 0.3
 SPEED_WINDOW_S = 1.0  # speeds from the true track over this long (the truth is polled at ~10 Hz)
 ROBOT_RADIUS_M = 0.35  # the P3-AT with its bumpers (for the installer's choice of points)
 ARRIVED_M = 0.15  # a trip's end within this of its goal counts as arrived (the truth)
+MPY_HEAP = "352K"  # what the MicroPython robot gateway needs on the 64-bit unix port (README)
 LOG_EVENTS = ("mission", "bed", "plan", "replan", "path", "safety_stop", "nightstand", "arrived",
               "state", "error")  # fmt: skip
 
@@ -70,10 +71,10 @@ class DemoError(RuntimeError):
 
 
 # -- children -------------------------------------------------------------------------------------
-def _die_with_parent() -> None:
-    """In the child: SIGTERM when the launcher dies, even by SIGKILL (Linux prctl)."""
+def _die_with_parent(sig: int = signal.SIGTERM) -> None:
+    """In the child: `sig` when the launcher dies, even by SIGKILL (Linux prctl)."""
     try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, sig)  # PR_SET_PDEATHSIG
     except OSError:
         pass
 
@@ -83,17 +84,21 @@ class Children:
 
     def __init__(self, say) -> None:  # noqa: ANN001
         self.procs: list[tuple[str, subprocess.Popen]] = []
+        self.stop_signals: dict[int, int] = {}
         self.say = say
 
     def start(
-        self, name: str, argv: list[str], log: Path, cwd: Path | None = None
-    ) -> subprocess.Popen:
+        self, name: str, argv: list[str], log: Path, cwd: Path | None = None,
+        stop_signal: int = signal.SIGTERM,
+    ) -> subprocess.Popen:  # fmt: skip
+        """stop_signal: what stops it safely (SIGINT under MicroPython: no SIGTERM handler)."""
         out = open(log, "wb")  # noqa: SIM115 (kept open for the child's lifetime)
         proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, cwd=cwd,
                                 stdin=subprocess.DEVNULL, start_new_session=True,
-                                preexec_fn=_die_with_parent)  # fmt: skip
+                                preexec_fn=lambda: _die_with_parent(stop_signal))  # fmt: skip
         out.close()
         self.procs.append((name, proc))
+        self.stop_signals[proc.pid] = stop_signal
         shown = " ".join([Path(argv[0]).name, *argv[1:]])
         self.say(f"started {name} (pid {proc.pid}): {shown}")
         return proc
@@ -106,7 +111,8 @@ class Children:
     def end(self, timeout_s: float = 6.0) -> None:
         for name, p in reversed(self.procs):
             if p.poll() is None:
-                p.send_signal(signal.SIGTERM)  # the gateways stop the base on SIGTERM
+                # the gateways stop the base on SIGTERM (under MicroPython: SIGINT)
+                p.send_signal(self.stop_signals.get(p.pid, signal.SIGTERM))
                 try:
                     p.wait(timeout_s)
                 except subprocess.TimeoutExpired:
@@ -535,6 +541,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--backend", choices=("python", "avr"), default="python",
                     help="the boards as Python emulators or their firmware on simavr")  # fmt: skip
     ap.add_argument("--out", default="out/demo", help="where everything goes")
+    ap.add_argument(
+        "--robot",
+        choices=("cpython", "micropython"),
+        default="cpython",
+        help="run the robot gateway on CPython or under the micropython unix port",
+    )
+    ap.add_argument(
+        "--robot-heap",
+        default=MPY_HEAP,
+        help="the MicroPython heap (-X heapsize) for --robot micropython",
+    )
     ap.add_argument("--install-only", action="store_true",
                     help="the home and the installation only: no gateways, no night")  # fmt: skip
     a = ap.parse_args(argv)
@@ -610,8 +627,15 @@ def main(argv: list[str] | None = None) -> int:
             raise StopIteration
         say("== the gateways")
         children.start("nightstand room run", [nightstand, "room", "run", *cfg], out / "room.log")
-        children.start("nightstand robot run", [nightstand, "robot", "run", "--config",
-                       str(robot_cfg)], out / "robot.log")  # fmt: skip
+        if a.robot == "micropython":
+            from host.robot import mpy_build
+
+            argv = mpy_build.gateway_command(robot_cfg, a.robot_heap)
+            children.start("the robot gateway under MicroPython", argv, out / "robot.log",
+                           stop_signal=signal.SIGINT)  # fmt: skip
+        else:
+            children.start("nightstand robot run", [nightstand, "robot", "run", "--config",
+                           str(robot_cfg)], out / "robot.log")  # fmt: skip
         from host.gateway import status
 
         def both_healthy() -> bool:

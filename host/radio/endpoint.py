@@ -54,6 +54,10 @@ NP_802 = X.NP_802
 ZIGBEE = X.ZIGBEE
 IEEE802 = X.IEEE802
 
+# The link ids each gateway signs with (the room's frames carry 1, the robot's 2).
+ROOM_LINK_ID = 1
+ROBOT_LINK_ID = 2
+
 # Radio link timing: the first retransmission after 100 ms (well above a normal radio round trip),
 # doubling to 500 ms, 6 tries: a command fails after ~1.7 s without any ACK.
 RTO_MS = 100
@@ -357,8 +361,7 @@ class RadioEndpoint:
                 elif self.last_tx_failure:
                     ev.reason += "; the radio last reported: " + self.last_tx_failure
             self._events.append(ev)
-        out = self._raw_out
-        self._raw_out = bytearray()
+        out = self._raw_out  # AT frames and handshakes, written before the link's frames
         for frame, deadline in self.link.outgoing_timed():
             for i in range(len(self._held)):
                 if self._held[i][0] is frame:  # a retransmission of a frame still waiting
@@ -370,6 +373,9 @@ class RadioEndpoint:
         if len(self._held) > MAX_HELD:
             self.stats.held_dropped += len(self._held) - MAX_HELD
             self._held = self._held[len(self._held) - MAX_HELD :]
+        if not out and (not self.sessions.up or not self._held):
+            return b""  # the usual case: nothing made on every pass of a main loop
+        self._raw_out = bytearray()
         if not self.sessions.up:
             return bytes(out)
         for frame, deadline, since in self._held:
@@ -408,16 +414,13 @@ class RadioEndpoint:
 
     def next_deadline(self):
         """Seconds at which poll() has timer work to do, or None."""
-        times = []
-        d = self.link.next_deadline()
-        if d is not None:
-            times.append(d / 1000.0)
-        d = self.sessions.next_deadline()
-        if d is not None:
-            times.append(d)
         if self._held and self.sessions.up:
-            times.append(0.0)
-        return min(times) if times else None
+            return 0.0
+        best = self.sessions.next_deadline()
+        d = self.link.next_deadline()  # no list: asked on every pass of a main loop
+        if d is not None and (best is None or d / 1000.0 < best):
+            best = d / 1000.0
+        return best
 
     # -- receiving ---------------------------------------------------------------------------------
     def feed(self, data, now):
@@ -569,6 +572,30 @@ class RadioEndpoint:
         }
 
 
+class PeerLearningEndpoint(RadioEndpoint):
+    """A RadioEndpoint whose peer address may be learnt (learn=True, the config's peer "auto"):
+    frames go out by broadcast until the peer's radio has proved itself (a CHALLENGE that echoes
+    our fresh SYN nonce, or a fresh data frame in a session we made: neither can be replayed or
+    forged without the key), then to that address (`learnt`)."""
+
+    def __init__(self, *args, learn=False, **kw):
+        RadioEndpoint.__init__(self, *args, **kw)
+        self.learning = learn
+        self.learnt = None
+
+    def _rf(self, payload, src64, now):
+        accepted = self.stats.accepted
+        handshakes = self.sessions.stats.handshakes
+        RadioEndpoint._rf(self, payload, src64, now)
+        if (
+            self.learning
+            and src64
+            and (accepted != self.stats.accepted or handshakes != self.sessions.stats.handshakes)
+        ):
+            self.dest64 = self.learnt = bytes(src64)
+            self.learning = False
+
+
 __all__ = (
     "AtResponse",
     "CommandDone",
@@ -577,6 +604,7 @@ __all__ = (
     "ForgeryAlarm",
     "MessageTooLargeError",
     "ModemStatus",
+    "PeerLearningEndpoint",
     "PeerRestarted",
     "RadioEndpoint",
     "RadioMessage",

@@ -2,7 +2,7 @@
 
     app = RobotApp(cfg)                       # {"base": {..}, "safety": {..}, "follower": {..}}
     app.base_connecting(now)                  # before every (re)open / handshake of the base
-    app.base_event(name, info, now)           # BaseSession events: "connected", "odometry", "lost"
+    app.base_event(ev, now)                   # BaseSession events: Connected, Odometry, Lost, ...
     app.radio_event(ev, now)                  # RadioEndpoint events (RadioMessage, Dropped, ...)
     app.board_event(name, fields, now)        # the nightstand board: DOOR_STATE, ..., FAULT, RESET
     app.tick(now)                             # at least at app.next_deadline()
@@ -10,8 +10,8 @@
 then the adapter carries out what the core asks, after every call:
     app.halt_now                              # True: P2OS STOP at once (then cleared by take())
     app.velocity                              # (mm/s, deg/s) setpoint for the base
-    for op in app.take_radio(): ...           # ("send", name, fields) / ("ack", message, status)
-    for name, reason, fields in app.take_logs(): ...
+    for op in app.take_radio(): ...           # Send(name, fields) / Ack(message, status)
+    for ev in app.take_logs(): ...            # LogEvent(name, reason, fields, warning)
 
 The core owns PoseFusion, PathFollower, SafetySupervisor, SpeedGovernor, PathReceiver and
 PeerClock (the radio contract: HEARTBEAT, POSE_FIX, PERSON, paths and STOP in; ROBOT_POSE,
@@ -36,14 +36,17 @@ from host.radio.telemetry import (
 )
 from protocol.wire import messages as M
 
+from . import follower as F
 from . import safety as S
+from .base import Connected, Lost, MotorsDisabled, Odometry
 from .follower import PathFollower
 from .odometry import PoseFusion
 
 ROBOT_POSE_PERIOD_S = 0.2  # the contract: ROBOT_POSE every 0.2 s
 CONTROL_PERIOD_S = 0.05  # the follower runs at least this often while a path is live
 SLOW_AHEAD_S = 0.5  # the speed limit is also taken where the robot will be this much later
-PERSON_KNOWN = 0x01  # PERSON flags bit 0: the position is known
+PERSON_KNOWN = 0x01
+_NOTHING = ()  # PERSON flags bit 0: the position is known
 
 # The supervisor's stop reasons as the catalog's StopReason (for MISSION_STATE).
 _STOP_REASONS = {
@@ -77,12 +80,58 @@ DEFAULTS = {
 }
 
 
+def app_config(settings):
+    """The core's plain config from the gateway's settings (host/gateway/settings.read_robot)."""
+    return {"base": settings.base.as_dict(), "safety": settings.safety.as_dict(),
+            "follower": settings.follower.as_dict()}  # fmt: skip
+
+
 def _section(cfg, name):
     out = dict(DEFAULTS[name])
     given = cfg.get(name) or {}
     for k in given:
         out[k] = given[k]
     return out
+
+
+# -- what the core asks the adapter to do ---------------------------------------------------------
+class Send:
+    """A message for the room: the adapter calls endpoint.send(name, fields)."""
+
+    def __init__(self, name, fields):
+        self.name = name
+        self.fields = fields
+
+    def __repr__(self):
+        return "Send(%s, %r)" % (self.name, self.fields)
+
+
+class Ack:
+    """A command from the room, acted on: the adapter calls endpoint.ack(message, status)."""
+
+    def __init__(self, message, status):
+        self.message = message
+        self.status = status
+
+    def __repr__(self):
+        return "Ack(%s, %d)" % (self.message.name, self.status)
+
+
+_WARNINGS = ("safety_stop", "forgery_alarm")
+
+
+class LogEvent:
+    """A log line: `name`, its `reason` and plain `fields`; `warning` for a safety stop or a
+    forgery alarm (logged at WARNING, the rest at INFO)."""
+
+    def __init__(self, name, reason, fields):
+        self.name = name
+        self.reason = reason
+        self.fields = fields
+        self.warning = name in _WARNINGS
+
+    def __repr__(self):
+        return "LogEvent(%s: %s %r)" % (self.name, self.reason, self.fields)
 
 
 class _Outbox:
@@ -92,10 +141,10 @@ class _Outbox:
         self.ops = []
 
     def send(self, name, fields=None):
-        self.ops.append(("send", name, fields or {}))
+        self.ops.append(Send(name, fields or {}))
 
     def ack(self, message, status=M.ACK_STATUS_OK):
-        self.ops.append(("ack", message, status))
+        self.ops.append(Ack(message, status))
 
 
 class RobotApp:
@@ -147,17 +196,21 @@ class RobotApp:
         self._next_pose = 0.0
         self._fol_state = self.follower.state
         self._tray = None  # (selected, motion of the selected tray) last reported
-        self._last_odo = None  # (x, y) odometry, for the trip's distance
+        self._last_odo = None  # [x, y] odometry, for the trip's distance
         self._odo_len = 0.0
 
     # -- what the adapter carries out ----------------------------------------------------------
     def take_radio(self):
         ops = self._out.ops
+        if not ops:
+            return _NOTHING  # the usual pass: no list made
         self._out.ops = []
         return ops
 
     def take_logs(self):
         logs = self._logs
+        if not logs:
+            return _NOTHING
         self._logs = []
         return logs
 
@@ -167,7 +220,7 @@ class RobotApp:
         return h
 
     def _log(self, name, reason, fields):
-        self._logs.append((name, reason, fields))
+        self._logs.append(LogEvent(name, reason, fields))
 
     # -- safety ----------------------------------------------------------------------------------
     def _safety(self, ev):
@@ -191,7 +244,7 @@ class RobotApp:
 
     def _drop_go(self, why, now):
         """A STOP or a reconnect: the path is given up; only a new path from the room drives."""
-        if self.follower.path is not None:
+        if self.follower.has_path:
             self.follower.stop(why)
         self._end_trip(now, why)
 
@@ -203,23 +256,28 @@ class RobotApp:
         self._safety(S.Connecting(now))
         self._drop_go("reconnect", now)
 
-    def base_event(self, name, info, now):
+    def base_event(self, ev, now):
+        """A BaseSession event (Odometry, Connected, Lost, MotorsDisabled, HandshakeTimeout)."""
         self._now = now
-        if name == "odometry":
-            x, y, th = info.pose_m
-            if self._last_odo is not None:
-                self._odo_len += math.sqrt((x - self._last_odo[0]) ** 2 +
-                                           (y - self._last_odo[1]) ** 2)  # fmt: skip
-            self._last_odo = (x, y)
-            self.fusion.add_odometry(info.t, x, y, th)
-        elif name == "connected":
+        if isinstance(ev, Odometry):
+            x = ev.x_mm / 1000.0
+            y = ev.y_mm / 1000.0
+            last = self._last_odo
+            if last is not None:
+                self._odo_len += math.sqrt((x - last[0]) ** 2 + (y - last[1]) ** 2)
+                last[0] = x  # reused: one SIP every 100 ms allocates no list for this
+                last[1] = y
+            else:
+                self._last_odo = [x, y]
+            self.fusion.add_odometry(ev.t, x, y, ev.theta)
+        elif isinstance(ev, Connected):
             self._safety(S.Connected(now))
-            self._log("base", "connected", {"identity": info})
-        elif name == "lost":
+            self._log("base", "connected", {"identity": ev.identity})
+        elif isinstance(ev, Lost):
             # The session starts a new handshake by itself: that is a reconnect.
-            self._log("base", "lost", {"silent_s": info.get("silent_s")})
+            self._log("base", "lost", {"silent_s": ev.silent_s})
             self.base_connecting(now)
-        elif name == "motors_disabled":
+        elif isinstance(ev, MotorsDisabled):
             self._log("base", "motors_disabled", {})
             if self.sup.may_drive:
                 self._safety(S.Stop(now, "motors_disabled"))
@@ -363,7 +421,7 @@ class RobotApp:
             if ahead < limit:
                 limit = ahead
         self.limit = min(limit, self.path_speed)
-        if self.sup.may_drive and self.follower.path is not None:
+        if self.sup.may_drive and self.follower.has_path:
             v, w = self.follower.update(now, pose, self.fusion.pose_time, self.fusion.fix_time)
             if abs(v) > self.limit:  # keep the arc: scale both
                 k = self.limit / abs(v)
@@ -378,7 +436,7 @@ class RobotApp:
         if state != self._fol_state:
             self._fol_state = state
             fields = {"path_id": self.path_id, "state": state}
-            if state == "arrived":
+            if state == F.ARRIVED:
                 self._end_trip(now, "arrived")
                 if self.last_trip is not None:
                     fields.update(self.last_trip)
@@ -403,9 +461,9 @@ class RobotApp:
 
     def flags(self):
         state = self.follower.state
-        if self.follower.path is not None and self.sup.state == S.HOLDING:
+        if self.follower.has_path and self.sup.state == S.HOLDING:
             return FLAG_HOLDING
-        if self.follower.path is not None and self.sup.state in (S.STOPPED, S.CONNECTING):
+        if self.follower.has_path and self.sup.state in (S.STOPPED, S.CONNECTING):
             return FLAG_STOPPED
         return follower_flags(state)
 
@@ -419,14 +477,16 @@ class RobotApp:
             "path_id": self.path_id, "waypoint": 0, "flags": self.flags()})  # fmt: skip
 
     def next_deadline(self):
-        """When tick() must run next (the supervisor's timeouts, the pose report, the follower)."""
-        times = [self._next_pose if self.fusion.pose is not None else None,
-                 self.sup.next_deadline()]  # fmt: skip
-        if self.follower.path is not None and self._now is not None:
-            times.append(self._now + CONTROL_PERIOD_S)
-        best = None
-        for t in times:
-            if t is not None and (best is None or t < best):
+        """When tick() must run next (the supervisor's timeouts, the pose report, the follower).
+
+        Asked on every pass of the main loop: it allocates no list."""
+        best = self._next_pose if self.fusion.pose is not None else None
+        t = self.sup.next_deadline()
+        if t is not None and (best is None or t < best):
+            best = t
+        if self.follower.has_path and self._now is not None:
+            t = self._now + CONTROL_PERIOD_S
+            if best is None or t < best:
                 best = t
         return best
 

@@ -11,9 +11,8 @@ and the robot's XBee (RadioSerial, its persisted state in the state directory's
 Everything the robot decides is RobotApp's; this module only carries events in and what the core
 asks out, at once (a stop is written to the base in the same callback that decided it).
 
-The room's radio address: configured, or "auto": frames go out by broadcast until the room's
-radio has proved itself (a CHALLENGE that echoes our fresh SYN nonce, or a fresh data frame in a
-session we made: neither can be replayed or forged without the key), then to that address.
+The room's radio address: configured, or "auto" (host.radio.endpoint.PeerLearningEndpoint).
+The same RobotApp and endpoint run under MicroPython in host/robot/mpy_main.py.
 """
 
 from __future__ import annotations
@@ -26,7 +25,7 @@ from typing import Any
 from host import logs
 from host.boards.session import READY, Fault, StateChanged, Telemetry
 from host.gateway.service import Service
-from host.radio.endpoint import RadioEndpoint
+from host.radio.endpoint import ROBOT_LINK_ID, ROOM_LINK_ID, PeerLearningEndpoint
 from host.radio.serial_io import RadioSerial
 from host.radio.state_file import StateFile, StateFileError
 from host.reactor import NEVER, NOW
@@ -34,37 +33,12 @@ from host.statedir import StateError
 from protocol.wire import messages as M
 from protocol.wire import xbee as X
 
-from .app import RobotApp
-from .base import BaseSession
+from .app import RobotApp, Send, app_config
+from .base import BaseSession, Connected, Lost
+from .mpy_state import RADIO_STATE_FILE
 from .serial_io import BaseSerial
 
-ROOM_LINK_ID = 1  # the radio's link ids: the room gateway signs as 1, the robot as 2
-ROBOT_LINK_ID = 2
-RADIO_STATE_FILE = "radio-robot.json"
 STATUS_PERIOD_S = 0.5
-
-
-class PeerLearningEndpoint(RadioEndpoint):
-    """A RadioEndpoint whose peer address may be learnt ("auto"): see the module docstring."""
-
-    def __init__(self, *args: Any, learn: bool = False, **kw: Any) -> None:
-        super().__init__(*args, **kw)
-        self.learning = learn
-        self.learnt: bytes | None = None
-
-    def _rf(self, payload: bytes, src64: bytes | None, now: float) -> None:
-        before = (self.stats.accepted, self.sessions.stats.handshakes)
-        super()._rf(payload, src64, now)
-        if self.learning and src64 and (self.stats.accepted,
-                                        self.sessions.stats.handshakes) != before:  # fmt: skip
-            self.dest64 = self.learnt = bytes(src64)
-            self.learning = False
-
-
-def app_config(settings: Any) -> dict:
-    """The core's plain config (what a MicroPython main loop reads from JSON) from the TOML."""
-    return {"base": settings.base.as_dict(), "safety": settings.safety.as_dict(),
-            "follower": settings.follower.as_dict()}  # fmt: skip
 
 
 class RobotGateway:
@@ -132,14 +106,14 @@ class RobotGateway:
             s.set_velocity(v, w)
         self.base.write(s.poll(now))
         for op in app.take_radio():
-            if op[0] == "send":
-                self.ep.send(op[1], op[2])
+            if isinstance(op, Send):
+                self.ep.send(op.name, op.fields)
             else:
-                self.ep.ack(op[1], op[2])
+                self.ep.ack(op.message, op.status)
         self.radio.write(self.ep.poll(now))
-        for name, reason, fields in app.take_logs():
-            level = logging.WARNING if name in ("safety_stop", "forgery_alarm") else logging.INFO
-            logs.event(self.log, name, reason=reason, level=level, **fields)
+        for ev in app.take_logs():
+            level = logging.WARNING if ev.warning else logging.INFO
+            logs.event(self.log, ev.name, reason=ev.reason, level=level, **ev.fields)
         nxt = app.next_deadline()
         self.reactor.update_timer(self.core_timer, NEVER if nxt is None else max(nxt, now))
 
@@ -156,11 +130,12 @@ class RobotGateway:
 
     def _on_base(self, events: list) -> None:
         now = self.clock()
-        for name, info in events:
-            self.app.base_event(name, info, now)
-            if name in ("connected", "lost"):
-                self.svc.status.device("pioneer", self.base.path, name == "connected",
-                                       self.session.state, name)  # fmt: skip
+        for ev in events:
+            self.app.base_event(ev, now)
+            if isinstance(ev, (Connected, Lost)):
+                up = isinstance(ev, Connected)
+                self.svc.status.device("pioneer", self.base.path, up, self.session.state,
+                                       "connected" if up else "lost")  # fmt: skip
         self._apply(now)
 
     def _base_opened(self) -> None:
@@ -218,8 +193,8 @@ class RobotGateway:
             "lost": self.ep.link.stats.rx_lost, "tx_failed": rstats.tx_failed})  # fmt: skip
         st.section("robot_counters", dict(self.app.counters))
         st.section("base", {"state": self.session.state, "velocity": list(self.session.velocity),
-                            "sips": self.session.stats["sips"],
-                            "connects": self.session.stats["connects"],
+                            "sips": self.session.stats.sips,
+                            "connects": self.session.stats.connects,
                             "opens": self.base.opens})  # fmt: skip
         return eventtime + STATUS_PERIOD_S
 
