@@ -36,6 +36,8 @@ from host.planning.dynamic import PathKeeper
 from host.planning.grid import GridFrame
 from host.pose.tracker import BedTracker
 from host.radio.endpoint import (
+    ROBOT_LINK_ID,
+    ROOM_LINK_ID,
     CommandDone,
     CommandFailed,
     Dropped,
@@ -73,9 +75,6 @@ from host.vision.source import CameraSource
 from protocol.wire import messages as M
 from protocol.wire import xbee as X
 
-# The radio link ids: each gateway signs with its own id (docs/radio.md); the key is shared.
-ROOM_LINK_ID = 1
-ROBOT_LINK_ID = 2
 TICK_S = 0.05  # heartbeats, PERSON, the path sender and the mission's clocks
 CAMERA_POLL_S = 0.02
 STOP_FLUSH_S = 0.5  # at exit: how long the last STOP may wait for its ACK
