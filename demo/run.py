@@ -468,6 +468,43 @@ def wait_for(what: str, ready, timeout_s: float, children: Children, poll_s: flo
         time.sleep(poll_s)
 
 
+def install(ctl: Control, scenario: Any, out: Path, devices: Path, say) -> tuple[Path, Path]:  # noqa: ANN001
+    """The installer's steps on the emulated home (held at t = 0): both configs from the device
+    map, the survey into room.toml, the camera and the bed calibrated, the person enrolled.
+    Returns (room.toml, robot.toml).  The end-to-end tests install the same way (tests/e2e.py)."""
+    nightstand = str(BIN / "nightstand")
+    say("== configs for this home")
+    room_dir, robot_dir = out / "room", out / "robot"
+    run_cmd([nightstand, "room", "init", str(room_dir), "--devices", str(devices)], say)
+    run_cmd([nightstand, "robot", "init", str(robot_dir), "--devices", str(devices), "--key",
+             str(room_dir / "radio.key")], say)  # fmt: skip
+    markers, points = survey(scenario)
+    room_cfg, robot_cfg = room_dir / "room.toml", robot_dir / "robot.toml"
+    done = write_survey(room_cfg, markers, points)
+    say(f"the installer's survey into room.toml: the floor markers"
+        f"{', ' + ', '.join(done) if done else ''}")  # fmt: skip
+    cfg = ["--config", str(room_cfg)]
+
+    say("== installation")
+    say("the robot out of the room, nobody in it: the camera sees the empty room")
+    ctl.post("/robot", {"present": False})
+    ctl.post("/person", {"present": False})
+    run_cmd([nightstand, "room", "calibrate", "camera", *cfg], say)
+    ctl.post("/robot", {"present": True})
+    say("the robot back on its base; the bed empty")
+    run_cmd([nightstand, "room", "calibrate", "bed", *cfg, "--step", "tare"], say)
+    bed = scenario.room.bed.rect
+    say(f"{KNOWN_KG:g} kg on the middle of the bed")
+    ctl.post("/bed", {"load_kg": KNOWN_KG, "at": [bed.cx, bed.cy]})
+    run_cmd([nightstand, "room", "calibrate", "bed", *cfg, "--known-kg", f"{KNOWN_KG:g}",
+             "--step", "weight"], say)  # fmt: skip
+    ctl.post("/bed", {"load_kg": 0})
+    say("the weight off; the person lies down in bed")
+    ctl.post("/person", {"present": True})
+    run_cmd([nightstand, "room", "enrol", *cfg, "--seconds", f"{ENROL_S:g}"], say)
+    return room_cfg, robot_cfg
+
+
 def has_run_commands() -> bool:
     """Whether `nightstand room run` and `nightstand robot run` exist in this build."""
     for side in ("room", "robot"):
@@ -524,35 +561,9 @@ def main(argv: list[str] | None = None) -> int:
         ctl = Control(tomllib.loads(devices.read_text())["control"]["url"])
         say(f"emulated home up: control API {ctl.url}")
 
-        say("== configs for this home")
-        room_dir, robot_dir = out / "room", out / "robot"
-        run_cmd([nightstand, "room", "init", str(room_dir), "--devices", str(devices)], say)
-        run_cmd([nightstand, "robot", "init", str(robot_dir), "--devices", str(devices), "--key",
-                 str(room_dir / "radio.key")], say)  # fmt: skip
-        markers, points = survey(scenario)
-        room_cfg, robot_cfg = room_dir / "room.toml", robot_dir / "robot.toml"
-        done = write_survey(room_cfg, markers, points)
-        say(f"the installer's survey into room.toml: the floor markers"
-            f"{', ' + ', '.join(done) if done else ''}")  # fmt: skip
+        room_cfg, robot_cfg = install(ctl, scenario, out, devices, say)
+        room_dir, robot_dir = room_cfg.parent, robot_cfg.parent
         cfg = ["--config", str(room_cfg)]
-
-        say("== installation")
-        say("the robot out of the room, nobody in it: the camera sees the empty room")
-        ctl.post("/robot", {"present": False})
-        ctl.post("/person", {"present": False})
-        run_cmd([nightstand, "room", "calibrate", "camera", *cfg], say)
-        ctl.post("/robot", {"present": True})
-        say("the robot back on its base; the bed empty")
-        run_cmd([nightstand, "room", "calibrate", "bed", *cfg, "--step", "tare"], say)
-        bed = scenario.room.bed.rect
-        say(f"{KNOWN_KG:g} kg on the middle of the bed")
-        ctl.post("/bed", {"load_kg": KNOWN_KG, "at": [bed.cx, bed.cy]})
-        run_cmd([nightstand, "room", "calibrate", "bed", *cfg, "--known-kg", f"{KNOWN_KG:g}",
-                 "--step", "weight"], say)  # fmt: skip
-        ctl.post("/bed", {"load_kg": 0})
-        say("the weight off; the person lies down in bed")
-        ctl.post("/person", {"present": True})
-        run_cmd([nightstand, "room", "enrol", *cfg, "--seconds", f"{ENROL_S:g}"], say)
 
         if a.install_only:
             say("installed: " + ", ".join(sorted(p.name for p in (room_dir / "state").iterdir())))

@@ -1,11 +1,17 @@
 """The emulated home's control API: JSON over HTTP on 127.0.0.1, for tests and the demo.
 
-    GET  /truth                      ground truth: robot pose, collisions, clearance, person ...
+    GET  /truth                      ground truth: robot pose, collisions, clearance, person ...,
+                                     the base's true wheel speed, setpoint and watchdog
     GET  /devices                    the device map (as in the TOML file)
     GET  /stats                      per-device counters
+    GET  /radio/captured             the frames on the air since {"capture": true} (hex)
     POST /person   {"do": "sit_up", "duration": 2.5, "to": [[x, y], ...]}
+    POST /nightstand {"do": "hand_near", "duration": 1.5}   the person at the nightstand, now
     POST /obstacle {"name": "chair", "x": 2, "y": 1, "w": 0.5, "h": 0.5}   ("remove": true too)
-    POST /fault    {"device": "pioneer", "disconnect": 2.0}
+    POST /fault    {"device": "pioneer", "disconnect": 2.0}  unplugged for 2 s
+    POST /fault    {"device": "all", "corrupt": 0.001, "drop": 0}   byte faults from now on
+    POST /radio    {"loss": 0.1, "latency_ms": 8, "cut_s": 3, "jam_s": 1, "capture": true}
+    POST /radio/inject {"to": "xbee_robot", "data": "HEX"}   a frame on the air (replay, forgery)
     POST /night    {"on": true}
   Installation, in a scenario with hold = true (the clock stands at 0 until /start):
     POST /robot    {"present": false}            the robot out of the room (the camera sees the

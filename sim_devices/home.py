@@ -25,9 +25,11 @@ from .faults import LinkFaults
 from .faults import parse as parse_faults
 from .nightstand_board import hand_mv, tilt_report
 from .pioneer import PioneerEmulator
+from .rf_channel import LatencyModel
 from .threads import join_or_raise
 from .world import scenario as scenarios
 from .world.geometry import Rect
+from .world.scenario import NIGHTSTAND_ACTIONS, NightstandAction
 from .world.world import World
 from .xbee_radio import ROBOT, ROOM, RadioPair
 
@@ -69,6 +71,8 @@ class Home:
                            seed=self.scenario.seed)  # fmt: skip
         self._bed_epoch = self.world.start_time  # the bed's own clock (runs while held)
         self.driver_error: str | None = None
+        self._actions: list[NightstandAction] = []  # done now through the control API
+        self._actions_lock = threading.Lock()
         self._drive_stop = threading.Event()
         self._driver = threading.Thread(target=self._drive, name="home-driver", daemon=True)
 
@@ -116,10 +120,13 @@ class Home:
         from .control import ControlServer
 
         self.control = ControlServer(
-            get={"/truth": self.world.truth, "/devices": self.device_map, "/stats": self.stats},
+            get={"/truth": self.truth, "/devices": self.device_map, "/stats": self.stats,
+                 "/radio/captured": self._get_captured},
             post={"/person": self._post_person, "/obstacle": self._post_obstacle,
                   "/fault": self._post_fault, "/night": self._post_night,
-                  "/start": self._post_start, "/robot": self._post_robot, "/bed": self._post_bed},
+                  "/start": self._post_start, "/robot": self._post_robot, "/bed": self._post_bed,
+                  "/radio": self._post_radio, "/radio/inject": self._post_inject,
+                  "/nightstand": self._post_nightstand},
         ).start()  # fmt: skip
         self._stoppers.append(self.control.stop)
 
@@ -136,6 +143,8 @@ class Home:
         while not self._drive_stop.wait(DRIVE_PERIOD_S):
             t = self.world.now()
             actions = {a.do for a in self.scenario.nightstand_actions_at(t)}
+            with self._actions_lock:
+                actions |= {a.do for a in self._actions if a.at <= t < a.at + a.duration}
             tilt = (
                 "left"
                 if "tilt_left" in actions
@@ -195,6 +204,15 @@ class Home:
                      light=w.light, night=w.night)  # fmt: skip
 
     # -- what the gateways and tests see ----------------------------------------------------------
+    def truth(self) -> dict[str, Any]:
+        """The world's truth, and the base's own: its true wheel speeds, what it was last told
+        (the setpoint it carries out) and its watchdog."""
+        out = self.world.truth()
+        pioneer = self.devices.get("pioneer")
+        if pioneer is not None:
+            out["base"] = pioneer.truth()
+        return out
+
     def device_map(self) -> dict[str, Any]:
         d = self.devices
         devices: dict[str, str] = {}
@@ -250,16 +268,43 @@ class Home:
         return self.world.truth()["obstacles"]
 
     def _post_fault(self, body: dict[str, Any]) -> str:
-        name, for_s = body["device"], float(body["disconnect"])
-        if not 0 < for_s <= 3600:
-            raise ValueError(f"disconnect {body['disconnect']!r}: seconds in (0, 3600]")
-        if name in ("xbee_room", "xbee_robot"):
-            self.devices["radios"].disconnect(name, for_s)
-        elif name in self.devices and hasattr(self.devices[name], "disconnect"):
-            self.devices[name].disconnect(for_s)
-        else:
-            raise ValueError(f"no device {name!r} to disconnect; have {sorted(self.devices)}")
-        return f"{name} disconnected for {for_s} s"
+        """{"device": D, "disconnect": S}: unplugged for S seconds; {"device": D|"all",
+        "corrupt": P, "drop": P}: from now on, each byte either way has one bit flipped (dropped)
+        with probability P (0 ends it)."""
+        allowed = {"device", "disconnect", "corrupt", "drop"}
+        unknown = sorted(set(body) - allowed)
+        if unknown or "device" not in body or len(body) < 2:
+            raise ValueError(
+                f'POST /fault takes {{"device": D, "disconnect": S}} or '
+                f'{{"device": D, "corrupt": P, "drop": P}}; got {sorted(body)}'
+            )
+        name = body["device"]
+        if not isinstance(name, str):
+            raise ValueError(f'device {name!r}: a device name or "all"')
+        if "disconnect" in body:
+            if set(body) != {"device", "disconnect"}:
+                raise ValueError('disconnect goes alone: {"device": D, "disconnect": S}')
+            for_s = _number(body, "disconnect", 0.0, 3600.0, "seconds in (0, 3600]")
+            if for_s == 0:
+                raise ValueError(f"disconnect {body['disconnect']!r}: seconds in (0, 3600]")
+            if name in ("xbee_room", "xbee_robot"):
+                self.devices["radios"].disconnect(name, for_s)
+            elif name in self.devices and hasattr(self.devices[name], "disconnect"):
+                self.devices[name].disconnect(for_s)
+            else:
+                raise ValueError(f"no device {name!r} to disconnect; have {sorted(self.devices)}")
+            return f"{name} disconnected for {for_s} s"
+        targets = SERIAL_DEVICES if name == "all" else [name]
+        if name != "all" and name not in self.faults:
+            raise ValueError(f"no serial link {name!r}; have all, {', '.join(SERIAL_DEVICES)}")
+        values = {k: _number(body, k, 0.0, 1.0, "a probability per byte, 0..1")
+                  for k in ("corrupt", "drop") if k in body}  # fmt: skip
+        for t in targets:  # the ports share these objects: the change applies at once
+            link = self.faults[t]
+            for d in (link.rx, link.tx):
+                for k, v in values.items():
+                    setattr(d, k, v)
+        return f"{name}: " + ", ".join(f"{k}={v:g}" for k, v in values.items())
 
     def _post_start(self, body: dict[str, Any]) -> dict[str, Any]:
         if body:
@@ -293,6 +338,79 @@ class Home:
             self.world.set_bed_load(float(kg), float(at[0]), float(at[1]))
         return self.world.truth()["bed_load"]
 
+    def _post_radio(self, body: dict[str, Any]) -> dict[str, Any]:
+        """The air between the radios: {"loss": P} per attempt, {"latency_ms": MEAN} (the
+        channel's latency model with that overall mean), {"cut_s": S} nothing gets through for S
+        seconds, {"jam_s": S} the channel jammed, {"capture": true|false} a sniffer (GET
+        /radio/captured).  Any of them together; each checked before any is applied."""
+        allowed = ("loss", "latency_ms", "cut_s", "jam_s", "capture")
+        unknown = sorted(set(body) - set(allowed))
+        if unknown or not body:
+            raise ValueError(f"POST /radio takes some of {', '.join(allowed)}; got {sorted(body)}")
+        radios = self.devices["radios"]
+        todo = []
+        if "loss" in body:
+            p = _number(body, "loss", 0.0, 1.0, "a probability per attempt, 0..1")
+            todo.append(lambda: radios.set_loss(p))
+        if "latency_ms" in body:
+            what = "milliseconds, above 0 up to 1000"
+            ms = _number(body, "latency_ms", 0.0, 1000.0, what)
+            if ms == 0:
+                raise ValueError(f"latency_ms {body['latency_ms']!r}: {what}")
+            model = LatencyModel(mean_s=ms / 1000.0)
+            todo.append(lambda: radios.set_latency(model))
+        for key, fn in (("cut_s", radios.cut), ("jam_s", radios.jam)):
+            if key in body:
+                secs = _number(body, key, 0.0, 3600.0, "seconds, 0..3600 (0 ends it)")
+                todo.append(lambda fn=fn, secs=secs: fn(secs))
+        if "capture" in body:
+            on = _flag(body, "capture")
+            todo.append(lambda: radios.capture(on))
+        for do in todo:
+            do()
+        return radios.stats()["channel"]
+
+    def _get_captured(self) -> list[dict[str, Any]]:
+        """Every frame on the air since POST /radio {"capture": true}: when (monotonic s), the
+        radio that sent it, the RF payload in hex."""
+        return [{"t": t, "from": src, "data": data.hex()}
+                for t, src, data in self.devices["radios"].captured()]  # fmt: skip
+
+    def _post_inject(self, body: dict[str, Any]) -> dict[str, Any]:
+        """{"to": "xbee_robot"|"xbee_room", "data": HEX}: an RF frame heard by that radio now,
+        from the other one's address (a replay or a forgery sent from close by)."""
+        if set(body) != {"to", "data"}:
+            raise ValueError('POST /radio/inject takes {"to": "xbee_robot", "data": "HEX"}')
+        to, data = body["to"], body["data"]
+        if to not in ("xbee_room", "xbee_robot"):
+            raise ValueError(f"to {to!r}: xbee_room or xbee_robot")
+        if not isinstance(data, str):
+            raise ValueError(f"data {data!r}: the RF payload as a hex string")
+        try:
+            raw = bytes.fromhex(data)
+        except ValueError:
+            raise ValueError(f"data {data[:40]!r}: not hex") from None
+        if not 0 < len(raw) <= 255:
+            raise ValueError(f"data: {len(raw)} bytes; an RF payload is 1..255 bytes")
+        return {"heard": self.devices["radios"].inject(to, raw)}
+
+    def _post_nightstand(self, body: dict[str, Any]) -> str:
+        """{"do": ACTION, "duration": S}: the person does ACTION at the nightstand now, for S
+        seconds (a hand held at the IR sensor, a tilt of the Nunchuck), as [[nightstand]] in a
+        scenario does at its time."""
+        if set(body) - {"do", "duration"} or "do" not in body:
+            raise ValueError('POST /nightstand takes {"do": ACTION, "duration": S}')
+        do = body["do"]
+        if do not in NIGHTSTAND_ACTIONS:
+            raise ValueError(f"do {do!r}: one of {', '.join(NIGHTSTAND_ACTIONS)}")
+        duration = _number(body, "duration", 0.05, 60.0, "seconds, 0.05..60") if (
+            "duration" in body) else 1.5  # fmt: skip
+        t = self.world.now()
+        with self._actions_lock:
+            self._actions = [a for a in self._actions if a.at + a.duration > t]
+            self._actions.append(NightstandAction(t, do, duration))
+        return f"{do} for {duration:g} s from t = {t:.2f}"
+
     def _post_night(self, body: dict[str, Any]) -> bool:
         self.world.night = bool(body["on"])
         return self.world.night
@@ -324,6 +442,15 @@ def _flag(body: dict[str, Any], key: str) -> bool:
     if not isinstance(v, bool):
         raise ValueError(f"{key} {v!r}: true or false")
     return v
+
+
+def _number(body: dict[str, Any], key: str, lo: float, hi: float, what: str) -> float:
+    v = body[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"{key} {v!r}: {what}")
+    if not (math.isfinite(v) and lo <= v <= hi):
+        raise ValueError(f"{key} {v!r}: {what}")
+    return float(v)
 
 
 def _pose(p: Any) -> Any:

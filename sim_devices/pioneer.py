@@ -201,6 +201,18 @@ class PioneerEmulator:
         with self._lock:
             return self._watchdog_tripped
 
+    def truth(self) -> dict:
+        """The base's ground truth for tests: true wheel speed (v m/s, w rad/s), the setpoint
+        it carries out (what it was last told), braking at the emergency rate, motors, watchdog."""
+        with self._lock:
+            b = self.base
+            v, w = b.velocity
+            return {"v": v, "w": w, "speed": max(abs(b.vl), abs(b.vr)), "v_set": b._v_set,
+                    "w_set": b._w_set, "emergency": b._emergency,
+                    "motors_enabled": b.motors_enabled, "state": self._state,
+                    "watchdog_tripped": self._watchdog_tripped,
+                    "watchdog_trips": self._watchdog_trips}  # fmt: skip
+
     def commands(self) -> list[tuple[float, str, dict]]:
         """(monotonic time, name, fields) of every packet received, oldest first."""
         with self._lock:

@@ -22,6 +22,12 @@ it, a frame already decided keeps its fate):
   found the channel jammed.
 - Jamming (`jam(now, seconds)`): an attempt starting in the window fails clear-channel assessment
   after `cca_fail_s` (5 ms, about the CSMA-CA backoffs a real MAC does before giving up).
+- A cut (`cut(now, seconds)`: the robot behind a wall, out of range): every attempt starting in
+  the window is lost, as with `loss` = 1 (the RNG is drawn as usual).
+- Capture (`capture(True)`: a sniffer on the air): every frame transmitted from then on is kept
+  (at most CAPTURE_MAX, oldest dropped), lost ones too; `captured()` hands them back.  `inject(now,
+  src, dst, data)` puts a frame on the air as if radio `src` sent it (an attacker's replay or
+  forgery, close by): `dst` hears it at once, unless it is powered off.
 - Each radio transmits one frame at a time: a frame queued behind another starts when the
   previous one's last attempt ends (so a burst shows the queueing a real radio has).
 - Broadcast: one attempt, no ACK, no retries; every other radio of the network hears it unless
@@ -41,6 +47,7 @@ from __future__ import annotations
 import heapq
 import math
 import random
+from collections import deque
 from dataclasses import dataclass, field
 
 from protocol.wire import xbee as _X
@@ -70,6 +77,8 @@ DISCOVERY_ADDRESS = _X.DISCOVERY_ADDRESS
 OPT_NO_RETRIES = _X.OPT_NO_RETRIES
 OPT_802_NO_ACK = _X.OPT_802_NO_ACK
 OPT_802_BROADCAST_PAN = _X.OPT_802_BROADCAST_PAN
+
+CAPTURE_MAX = 4096  # frames a capture keeps (a sniffer's buffer)
 
 
 @dataclass
@@ -202,6 +211,9 @@ class RfChannel:
         self._busy_until: dict[str, float] = {}
         self._known: dict[str, set[bytes]] = {}  # per source: 64-bit addresses already discovered
         self._jam = (0.0, 0.0)
+        self._cut = (0.0, 0.0)
+        self._captured: deque[tuple[float, str, bytes]] | None = None
+        self.injected = 0
 
     # -- configuration -----------------------------------------------------------------------------
     def add_node(self, node: Node) -> Node:
@@ -230,6 +242,36 @@ class RfChannel:
     def jammed(self, t: float) -> bool:
         return self._jam[0] <= t < self._jam[1]
 
+    def cut(self, now: float, seconds: float) -> None:
+        """No attempt gets through from `now` for `seconds` (0 ends a cut)."""
+        self._cut = (now, now + max(0.0, seconds))
+
+    def is_cut(self, t: float) -> bool:
+        return self._cut[0] <= t < self._cut[1]
+
+    def capture(self, on: bool) -> None:
+        """Start keeping every transmitted frame (what was kept before is dropped), or stop."""
+        self._captured = deque(maxlen=CAPTURE_MAX) if on else None
+
+    def captured(self) -> list[tuple[float, str, bytes]]:
+        """(time, sending radio, RF payload) of the frames kept since capture(True)."""
+        return list(self._captured or ())
+
+    def inject(self, now: float, src: str, dst: str, data: bytes) -> bool:
+        """A frame on the air as if `src` sent it, heard by `dst` now; False if `dst` is off."""
+        for name in (src, dst):
+            if name not in self.nodes:
+                raise ValueError(f"no radio {name!r} on the channel; have {sorted(self.nodes)}")
+        if src == dst:
+            raise ValueError(f"a frame from {src!r} to itself is not heard")
+        self.injected += 1
+        target = self.nodes[dst]
+        if not target.up:
+            return False
+        self._deliver(now, self.nodes[src], target, Transmission(src, "tx_request", 0, bytes(data)),
+                      broadcast=False, acked=False)  # fmt: skip
+        return True
+
     # -- events ------------------------------------------------------------------------------------
     def next_deadline(self) -> float | None:
         return self._events[0][0] if self._events else None
@@ -249,6 +291,8 @@ class RfChannel:
         src = self.nodes[tx.src]
         st = self.node_stats[tx.src]
         st.sent += 1
+        if self._captured is not None:
+            self._captured.append((now, tx.src, bytes(tx.data)))
         start = max(now, self._busy_until[tx.src])
         if src.protocol == ZIGBEE:
             end = self._transmit_zigbee(start, src, st, tx)
@@ -338,7 +382,7 @@ class RfChannel:
         # Draw latency and loss every time, even for an unreachable target, so that the RNG
         # stream does not depend on who happens to be listening.
         t += self.latency.sample(self.rng)
-        lost = self.rng.random() < self.loss
+        lost = self.rng.random() < self.loss or self.is_cut(t)
         heard = target is not None and target.up and not lost
         if not heard and count_loss:
             st.lost += 1
@@ -374,7 +418,7 @@ class RfChannel:
             return result.at
         t += self.latency.sample(self.rng)
         for n in others:
-            if self.rng.random() >= self.loss and n.up:
+            if self.rng.random() >= self.loss and n.up and not self.is_cut(t):
                 self._deliver(t, src, n, tx, broadcast=True, acked=False)
         st.delivered += 1
         result.at = t

@@ -555,6 +555,24 @@ class RadioPair:
         """Jam the channel for `seconds` from now: attempts fail with CCA failure (0x02)."""
         self._call(lambda: self.channel.jam(time.monotonic(), seconds))
 
+    def cut(self, seconds: float) -> None:
+        """Nothing gets through the air for `seconds` from now (out of range; 0 ends it)."""
+        self._call(lambda: self.channel.cut(time.monotonic(), seconds))
+
+    def capture(self, on: bool) -> None:
+        """Start (afresh) or stop keeping every frame sent on the air (rf_channel's capture)."""
+        self._call(lambda: self.channel.capture(on))
+
+    def captured(self) -> list[tuple[float, str, bytes]]:
+        return self._call(self.channel.captured)
+
+    def inject(self, dst: str, data: bytes) -> bool:
+        """An RF frame heard by radio `dst` now, as if the other radio had sent it."""
+        if dst not in self.radios:
+            raise ValueError(f"no radio {dst!r}; have {sorted(self.radios)}")
+        src = ROBOT if dst == ROOM else ROOM
+        return self._call(lambda: self.channel.inject(time.monotonic(), src, dst, data))
+
     def disconnect(self, name: str, for_s: float) -> None:
         """Unplug radio `name` for `for_s` seconds (it powers off, and reboots when back)."""
         self._call(lambda: self.ports[name].disconnect(for_s))
@@ -571,6 +589,8 @@ class RadioPair:
                 "loss": ch.loss,
                 "latency": vars(ch.latency),
                 "jammed": ch.jammed(time.monotonic()),
+                "cut": ch.is_cut(time.monotonic()),
+                "injected": ch.injected,
             }
             return out
 

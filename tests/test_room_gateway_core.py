@@ -195,6 +195,38 @@ def test_stopped_off_its_path_stops_and_plans_again_after_replan_s() -> None:
     assert again.start == (0.6, 0.6) and again.goal == (RIGHT.x, RIGHT.y)
 
 
+def test_a_robot_restarted_mid_trip_is_stopped_then_planned_again_from_the_camera() -> None:
+    """Found end to end (tests/test_e2e_faults.py): the restarted robot reports no path id of
+    ours, so the trip used to wait for it forever."""
+    c = core()
+    c.start(0.0)
+    see(c, 0.1)
+    c.bed_event(BedEvent("sitting_up_started", 1.0, 0.9, "lying", "right"), 0.2)
+    (goal,) = kinds(c.drain(), PlanGoal)
+    c.plan_done(PlanWorker(PathKeeper(GridFrame(CELL), 0.3)).run(goal), 0.3)
+    c.drain()
+    c.path_sent(2, 0.3)
+    c.robot_restarted(1.0)
+    out = c.drain()
+    assert [o.name for o in kinds(out, Command)] == ["STOP"] and c.co.state == "STOPPED"
+    c.robot_restarted(1.1)  # said once
+    assert not kinds(c.drain(), Command)
+    see(c, 1.2, (0.7, 0.6))
+    assert not kinds(c.drain(), PlanGoal)  # not before the robot is heard again
+    c.robot_pose({"path_id": 0, "flags": FLAG_STOPPED, "x_mm": 700, "y_mm": 600}, 1.3)
+    (again,) = kinds(c.drain(), PlanGoal)
+    assert again.start == (0.7, 0.6) and again.goal == (RIGHT.x, RIGHT.y)
+    assert c.co.state == "TO_BEDSIDE"
+
+
+def test_a_robot_restart_outside_a_trip_changes_nothing() -> None:
+    c = core()
+    c.start(0.0)
+    c.drain()
+    c.robot_restarted(1.0)
+    assert not kinds(c.drain(), Command) and c.co.state == "AT_BASE"
+
+
 def test_heartbeats_keep_their_period_when_ticks_are_late() -> None:
     c = core()
     beats = []

@@ -7,6 +7,7 @@ Inputs, each with the time `now` (the room's monotonic clock):
 - `camera(t, robot, blocked, person, now)`: one frame's perception: the robot's pose (or None),
   the obstacle grid, the person's sighting;
 - `robot_pose(fields, now)`, `nightstand(fields, now)`: the robot's radio messages;
+  `robot_restarted(now)`: the robot gateway came back from a new boot (its path is gone);
 - `plan_done(result, now)`, `path_sent(path_id, now)`: what the worker planned, and the id the
   path went out under;
 - `tick(now)`: time passes (heartbeats, PERSON, the coordinator's clocks).
@@ -325,6 +326,17 @@ class RoomCore:
             self._log("robot_stopped", "the robot stopped off its path: planned again soon",
                       logging.WARNING, path_id=trip.path_id)  # fmt: skip
             self._act(self.co.send(RobotReport(now, "no_path")), now)
+
+    def robot_restarted(self, now: float) -> None:
+        """The robot gateway restarted (a handshake from a new boot): it starts stopped and
+        without a path, and its ROBOT_POSE carries no path id of ours, so a trip under way would
+        wait for it forever.  Held as a lost link: stopped, and planned again from the camera's
+        fix as soon as the robot is heard (link_ok)."""
+        if self.trip is None or self.co.state not in MOVING or self._link_lost_sent:
+            return
+        self._link_lost_sent = True
+        self._log("link_lost", "the robot gateway restarted: its path is gone", logging.WARNING)
+        self._act(self.co.send(RobotReport(now, "link_lost")), now)
 
     def nightstand(self, f: dict, now: float) -> None:
         ev = M.enum_name("NightstandEvent", f.get("event")) or str(f.get("event"))

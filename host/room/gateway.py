@@ -344,6 +344,7 @@ class RoomGateway:
                            detail=ev.detail)  # fmt: skip
             elif isinstance(ev, PeerRestarted):
                 logs.event(self.log, "robot_restarted", reason="a handshake from a new boot")
+                self.core.robot_restarted(now)
         self.paths.poll(now)
         for pev in self.paths.events():
             if isinstance(pev, PathFailed):
