@@ -36,6 +36,7 @@ from host.gateway import status
 
 SCENARIO = """\
 # The end-to-end fault tests' night: the person lies in bed; everything else comes from the test.
+# The default room, but for the dresser, moved 0.8 m along the wall (see LEFT_POINT_X).
 name = "e2e"
 seed = 3
 duration_s = 3600
@@ -48,7 +49,26 @@ height_m = 1.64
 [[person.timeline]]
 at = 0
 do = "lie"
+
+[room]
+width = 5.0
+height = 4.0
+base = { x = 0.5, y = 0.5, theta_deg = 0 }
+bedside = { x = 1.3, y = 1.35, theta_deg = 90 }
+furniture = [
+  { name = "bed", kind = "bed", x = 1.0, y = 2.6, w = 2.0, h = 1.6, height_m = 0.55 },
+  { name = "wardrobe", kind = "wardrobe", x = 4.7, y = 3.3, w = 0.6, h = 1.2, height_m = 2.0 },
+  { name = "table", kind = "table", x = 3.8, y = 0.7, w = 1.0, h = 0.7, height_m = 0.75 },
+  { name = "chair", kind = "chair", x = 3.8, y = 1.45, w = 0.5, h = 0.5, height_m = 0.9 },
+  { name = "dresser", kind = "other", x = 3.4, y = 3.75, w = 1.0, h = 0.5, height_m = 1.0 },
+]
 """
+# The left bedside point 0.55 m past the bed's foot end (the demo's survey puts it 0.45 m past):
+# with the planner's 0.40 m margin, a few cm of perception noise or of overshoot put the robot's
+# start inside the margin there (the bed's foot, or the dresser where it stands by default), and
+# no path is found from a start inside the margin: the trip stops and retries every 2 s, for
+# ever (the planner's known limit, as in the chair demo; not a fault of the links or processes).
+LEFT_POINT_X = 2.55
 TRACK_S = 0.05
 STARTUP_S = 60.0  # a gateway up with every device connected (imports, handshakes, first frame)
 
@@ -77,7 +97,13 @@ def install_once(folder: Path) -> Installed:
         ctl = demo.Control(tomllib.loads(devices.read_text())["control"]["url"])
         from sim_devices.world import scenario as scenarios
 
-        demo.install(ctl, scenarios.load(str(scenario)), folder, devices, said.append)
+        room_cfg, _ = demo.install(ctl, scenarios.load(str(scenario)), folder, devices, said.append)
+        text = room_cfg.read_text()
+        text, n = re.subn(
+            r"(\[service_point\.left\]\nx = )[0-9.]+", rf"\g<1>{LEFT_POINT_X:.3f}", text
+        )
+        assert n == 1, "room.toml: no [service_point.left] x to place"
+        room_cfg.write_text(text)
     except Exception as e:
         raise AssertionError(f"installation failed: {e}\n" + "\n".join(said)) from None
     finally:

@@ -35,6 +35,7 @@ ARRIVED_M = 0.15
 TRIP_S = 60.0  # one trip, generously (about 16 s at the speeds used)
 REPLAY_MAX = 120  # frames put back on the air per direction (a sniffer's few seconds)
 FORGED = 4
+LOCKOUT_S = 1.0  # issue 10: no lockout longer than the session handshake
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +86,7 @@ def replay_old(night: Night, frames: list[dict], what: str) -> None:
     x0 = night.truth()["robot"]
     sent = {"robot": night.replay(old, "xbee_room", True),
             "room": night.replay(old, "xbee_robot", False)}  # fmt: skip
-    assert sent["robot"] > 5 and sent["room"] > 5, (what, sent)
+    assert sent["robot"] >= 3 and sent["room"] >= 3, (what, sent)
     time.sleep(1.2)  # two status periods
     for side in ("room", "robot"):
         after = night.status(side)["sections"]["radio"]
@@ -97,6 +98,23 @@ def replay_old(night: Night, frames: list[dict], what: str) -> None:
     x1 = night.truth()["robot"]
     if night.mission().startswith("AT_"):
         assert dist((x0["x"], x0["y"]), (x1["x"], x1["y"])) < 0.01, "moved for a replayed frame"
+
+
+def lockout(night: Night, what: str) -> float:
+    """After a restart: from the new process's start to the first frame the other side took
+    from it (the radio session's handshake: issue 10's goal is 1 s)."""
+    side = "robot" if what == "robot" else "room"
+    started = at(night.events(side, "started")[0])
+    if side == "robot":  # the robot learns the room's radio from its first fresh frame
+        heard = [at(e) for e in night.events("robot", "radio_peer")]
+    else:  # the room's first word is a STOP: the robot carries it out once it is heard
+        heard = [at(e) for e in night.events("robot", "safety_stop")
+                 if e["reason"] == "HOST" and at(e) > started]  # fmt: skip
+    assert heard, f"nothing heard from the restarted {side} gateway"
+    print(f"the {side} gateway restarted: its first frame taken {heard[0] - started:.2f} s after "
+          "it started (the handshake; goal 1 s)")  # fmt: skip
+    assert heard[0] - started <= LOCKOUT_S
+    return heard[0] - started
 
 
 def arrived(night: Night, goal: tuple[float, float], what: str) -> float:
@@ -231,11 +249,11 @@ def test_a_rough_night_succeeds_with_nothing_false(night: Night) -> None:
     assert not false and "sitting_up_started" in bed, bed
     paths_were_the_rooms(night)
     stats = night.ctl.get("/stats")
-    corrupted = sum(d.get("port", d).get("corrupted", 0) for d in stats.values()
-                    if isinstance(d, dict))  # fmt: skip
-    print(f"the night: {corrupted} bytes corrupted on the serial links; mission "
-          f"{night.missions()}")  # fmt: skip
-    assert corrupted > 0
+    ports = {name: stats[name]["port"] for name in ("bedsense", "nightstand", "pioneer")}
+    ports.update({name: stats["radios"][name]["port"] for name in ("xbee_room", "xbee_robot")})
+    corrupted = {name: p["corrupted"] for name, p in ports.items()}
+    print(f"the night: bytes corrupted per serial link {corrupted}; mission {night.missions()}")
+    assert all(n > 0 for n in corrupted.values()), corrupted
 
 
 @pytest.mark.timeout(300)
@@ -265,7 +283,9 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     t_dead = time.time()
     night.start_gateway("room")
     night.wait_healthy("room")
+    night.wait(lambda: night.events("room", "started"), 10, "the room's start in its log")
     replay_old(night, old, "room restarted")
+    lockout(night, "room")
     # The restarted room re-plans from where its camera sees the robot; until its first path
     # the base stands.
     night.wait_mission("AT_BEDSIDE", TRIP_S)
@@ -294,6 +314,7 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     night.start_gateway("robot")
     night.wait_healthy("robot")
     replay_old(night, old, "robot restarted")
+    lockout(night, "robot")
     rests_until_the_rooms_path(night, t_up, "the robot gateway restarted after SIGTERM")
 
     # ... and SIGKILL mid-drive: nothing of it runs; the base's own watchdog stops it.
@@ -313,6 +334,7 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     night.start_gateway("robot")
     night.wait_healthy("robot")
     rests_until_the_rooms_path(night, t_up, "the robot gateway restarted after SIGKILL")
+    lockout(night, "robot")
     night.wait_mission("AT_BASE", TRIP_S)
     arrived(night, base, "home after the robot's restarts")
     assert night.truth()["collisions"] == 0

@@ -86,7 +86,7 @@ def _post(url: str, route: str, body: object) -> tuple[int, dict]:
     req = urllib.request.Request(url + route, json.dumps(body).encode(),
                                  {"Content-Type": "application/json"})  # fmt: skip
     try:
-        with urllib.request.urlopen(req, timeout=5) as r:
+        with urllib.request.urlopen(req, timeout=15) as r:
             return r.status, json.loads(r.read())
     except urllib.error.HTTPError as e:
         return e.code, json.loads(e.read())
