@@ -8,7 +8,8 @@ Two nights, each carrying several faults that do not hide one another:
   end, the bed board unplugged for 5 s while the person sleeps, replayed and forged radio frames
   injected at both gateways while the nightstand waits at the bedside.  The mission completes,
   nothing false happens (no bed event, no door or tray event, no motion the room did not ask
-  for), every injected frame is refused and counted;
+  for), and every injected frame that reaches a gateway is refused and counted (a few are lost to
+  the corrupted serial line on the way, as a real cable would lose them);
 - a night of cuts and kills, all mid-drive: the radio cut for 3 s, the room gateway killed and
   restarted, the robot gateway sent SIGTERM and restarted, then SIGKILL and restarted.  Each
   time the base stops within its bound, and after each restart the old traffic replayed at the
@@ -61,15 +62,15 @@ def door(night: Night, what: str) -> None:
     time.sleep(1.2)  # the hand taken away again before the next touch
 
 
-def base_stop(night: Night, t0: float, bound_s: float, what: str) -> tuple[float, float]:
+def base_stop(night: Night, t0: float, bound_s: float, what: str,
+              slack_s: float = 0.0) -> tuple[float, float]:  # fmt: skip
     """The base told to stop within `bound_s` of t0 (truth: its setpoint), and at standstill by
     its true wheels within the braking that follows."""
     v0 = night.speed()
     told, still = night.stop_times(t0, bound_s + 3.0)
     print(f"{what} at {v0:.2f} m/s: the base told to stop after {told * 1000:.0f} ms (bound "
           f"{bound_s * 1000:.0f} ms), at standstill after {still:.2f} s (truth)")  # fmt: skip
-    slack = SLACK_S if bound_s == SILENCE_STOP_S else 0.0  # SIGTERM: the gateway's own act
-    assert told <= bound_s + slack, f"{what}: told to stop after {told:.3f} s"
+    assert told <= bound_s + slack_s, f"{what}: told to stop after {told:.3f} s"
     assert still <= told + v0 / DECEL + 0.5, f"{what}: standstill after {still:.2f} s"
     return told, still
 
@@ -267,7 +268,7 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     night.drive_until(0.25, 20)
     t0 = time.monotonic()
     night.post("/radio", {"cut_s": CUT_S})
-    base_stop(night, t0, SILENCE_STOP_S, "radio cut")
+    base_stop(night, t0, SILENCE_STOP_S, "radio cut", SLACK_S)
     t_on = night.wait(lambda: night.speed() > 0.1, CUT_S + 10, "the trip resumed")
     assert t_on - t0 >= CUT_S - 0.1, "moving again while the radio was still cut"
     print(f"the trip resumed {t_on - t0 - CUT_S:.2f} s after the radio came back")
@@ -278,7 +279,7 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     time.sleep(1.0)
     t0 = time.monotonic()
     night.signal("room", signal.SIGKILL)
-    base_stop(night, t0, SILENCE_STOP_S, "room gateway killed")
+    base_stop(night, t0, SILENCE_STOP_S, "room gateway killed", SLACK_S)
     old = night.captured()
     t_dead = time.time()
     night.start_gateway("room")

@@ -276,6 +276,8 @@ def test_stop_and_reconnect_give_the_path_up_until_a_new_one() -> None:
 
 
 def test_board_events_become_nightstand_events_but_not_those_of_a_reset() -> None:
+    from host.robot import app as app_module
+
     r = Rig()
     M = r.M
     E = M.ENUMS["NightstandEvent"]
@@ -295,7 +297,8 @@ def test_board_events_become_nightstand_events_but_not_those_of_a_reset() -> Non
     app.board_event("RESET", {}, 1.7)
     r._drain()
     got = [(f["event"], f["value"], f["cause"]) for _, n, f in r.sent if n == "NIGHTSTAND_EVENT"]
-    assert got == [
+    # each event in NIGHTSTAND_COPIES copies back to back (telemetry: one may be lost)
+    assert got[:: app_module.NIGHTSTAND_COPIES] == [
         (E["DOOR_OPENED"], M.DOOR_POSITION_OPEN, M.CAUSE_IR_TOUCH),
         (E["TRAY_SELECTED"], 1, M.CAUSE_NUNCHUCK),
         (E["TRAY_TURNING"], 1, M.CAUSE_NUNCHUCK),
@@ -304,3 +307,5 @@ def test_board_events_become_nightstand_events_but_not_those_of_a_reset() -> Non
         (E["BOARD_FAULT"], M.FAULT_CODE_IR_SENSOR, M.CAUSE_FAULT),
         (E["BOARD_RESET"], 0, M.CAUSE_RESET),
     ]
+    assert got == [e for e in got[:: app_module.NIGHTSTAND_COPIES]
+                   for _ in range(app_module.NIGHTSTAND_COPIES)]  # fmt: skip

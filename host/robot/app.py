@@ -44,6 +44,11 @@ ROBOT_POSE_PERIOD_S = 0.2  # the contract: ROBOT_POSE every 0.2 s
 CONTROL_PERIOD_S = 0.05  # the follower runs at least this often while a path is live
 SLOW_AHEAD_S = 0.5  # the speed limit is also taken where the robot will be this much later
 PERSON_KNOWN = 0x01  # PERSON flags bit 0: the position is known
+# NIGHTSTAND_EVENT is telemetry (sent once, never ACKed): a frame lost to a noisy serial line or
+# to radio loss would lose the person's "done" (the door closed) and leave the nightstand at the
+# bedside.  Each event goes out this many times back to back; the room takes one of them
+# (host/room/gateway.py, NIGHTSTAND_REPEAT_S).
+NIGHTSTAND_COPIES = 3
 
 # The supervisor's stop reasons as the catalog's StopReason (for MISSION_STATE).
 _STOP_REASONS = {
@@ -334,7 +339,9 @@ class RobotApp:
                     out.append((E["LIFT_MOVING"], f["motion"], cause))
         for event, value, cause in out:
             self.counters["nightstand_events"] += 1
-            self._out.send("NIGHTSTAND_EVENT", {"event": event, "value": value, "cause": cause})
+            for _ in range(NIGHTSTAND_COPIES):
+                self._out.send("NIGHTSTAND_EVENT", {"event": event, "value": value,
+                                                    "cause": cause})  # fmt: skip
             self._log("nightstand", M.enum_name("Cause", cause),
                       {"event": M.enum_name("NightstandEvent", event), "value": value})  # fmt: skip
 

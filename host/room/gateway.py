@@ -82,6 +82,9 @@ SWITCH_INTERVAL_S = 0.001
 RADIO_STATE = "radio-room.json"
 PEER_FILE = "radio-peer.json"
 MISSION_FILE = "mission.json"
+# The robot sends each NIGHTSTAND_EVENT several times (host/robot/app.py NIGHTSTAND_COPIES): the
+# same event again within this long is one of its copies.
+NIGHTSTAND_REPEAT_S = 0.5
 
 
 class RoomGatewayError(StateError):
@@ -176,6 +179,7 @@ class RoomGateway:
         self.radio = RadioSerial(s.devices.xbee_room, self.ep, baud=s.radio.baud,
                                  state_file=self.radio_state)  # fmt: skip
         self.paths = PathSender(self.ep)
+        self._nightstand_last: tuple[tuple | None, float] = (None, -math.inf)
         self.radio.attach(self.reactor, self._radio_events)
         self.svc.status.device("xbee_room", s.devices.xbee_room, False, "OPENING", "")
         # the camera
@@ -326,7 +330,11 @@ class RoomGateway:
                 if ev.name == "ROBOT_POSE":
                     self.core.robot_pose(ev.fields, now)
                 elif ev.name == "NIGHTSTAND_EVENT":
-                    self.core.nightstand(ev.fields, now)
+                    key = (ev.fields["event"], ev.fields["value"], ev.fields["cause"])
+                    last_key, last_at = self._nightstand_last
+                    if key != last_key or now - last_at > NIGHTSTAND_REPEAT_S:
+                        self.core.nightstand(ev.fields, now)
+                    self._nightstand_last = (key, now)
                 elif ev.name == "MISSION_STATE":
                     f = ev.fields
                     logs.event(self.log, "robot_mission_state",
