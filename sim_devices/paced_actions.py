@@ -27,6 +27,11 @@ class PacedActions:
         self._held: dict[NightstandAction, float] = {}  # action -> the board's time it began
         self._ended: dict[str, float] = {}  # kind -> the board's time the last one ended
 
+    def add(self, action: NightstandAction) -> None:
+        """One more action (the control API's "now"), paced like the scenario's."""
+        self._todo.append(action)
+        self._todo.sort(key=lambda a: a.at)
+
     def at(self, t: float, board_now: Callable[[], float]) -> set[str]:
         """What the person is doing at scenario time t (the `do` of each action held)."""
         if not self._held and not (self._todo and self._todo[0].at <= t):
