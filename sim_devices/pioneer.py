@@ -300,8 +300,11 @@ class PioneerEmulator:
         return next_sip
 
     def _check_watchdog(self, now: float) -> None:
+        # P2OS's watchdog guards an open connection: before a client has opened the server (or
+        # after CLOSE) there is no one whose silence would mean anything.
         if (
             self.watchdog_s
+            and self._state == "open"
             and not self._watchdog_tripped
             and now - self._last_command > self.watchdog_s
         ):
