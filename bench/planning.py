@@ -8,7 +8,8 @@ measured in the same run, and written to out/bench-planning.json.
   path replanned, against a full rebuild and replan, and against grid A*.
 - Queries against grid A* (8-connected, octile, no corner cutting) on the room mask, the Moving
   AI 8room maps and our own 16/32/64-room maps (host/planning/roomgen.py).
-- 1024x1024 maps: build time, node count and the process's peak memory.
+- 1024x1024 maps: build time, node count, what the build allocates at most (traced) and the
+  process's peak memory.
 """
 
 from __future__ import annotations
@@ -114,6 +115,8 @@ def bench_new_map(results: dict) -> None:
     label = cv2.DIST_LABEL_PIXEL
     ldt = med(times_ms(lambda: cv2.distanceTransformWithLabels(
         padded, cv2.DIST_L2, 5, labels=labels, labelType=label), BUILDS))  # fmt: skip
+    exact = med(times_ms(lambda: cv2.distanceTransform(
+        padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE), BUILDS))  # fmt: skip
     pair = random_pairs(free, 1, 3)[0]
     astar_ms = med(times_ms(lambda: astar(free, pair.start, pair.goal), 3))
     try:
@@ -131,12 +134,16 @@ def bench_new_map(results: dict) -> None:
                  "skeletonize alone")  # fmt: skip
         print(f"  {'Voronoi + graph':<44} {r['voronoi_graph_ms']:9.3f} ms;   query index "
               f"{r['query_index_ms']:.3f} ms")  # fmt: skip
-    print(f"  {'labelled distance transform alone':<44} {ldt:9.3f} ms")
     base = rows["point robot"]["build_ms"]
+    robot = rows[f"robot {ROBOT:.2f} m"]["build_ms"]
     line("new map, point robot", base, astar_ms, "one grid A* query, no build")
+    # What no build can go below: the transforms it starts from (the ratio is < 1).
+    line("new map, point robot", base, ldt, "labelled distance transform")
+    line(f"new map, robot {ROBOT:.2f} m", robot, ldt + exact, "labelled + exact transforms")
     results["room_640x480"] = {
         "new_map": rows,
         "labelled_distance_transform_ms": ldt,
+        "exact_distance_transform_ms": exact,
         "skeletonize_ms": skel,
         "astar_one_query_ms": astar_ms,
     }
@@ -224,15 +231,31 @@ def bench_big(results: dict) -> None:
             q.append((time.perf_counter() - t0) * 1e3)
         p = problems[0]
         a = med(times_ms(lambda free=free, p=p: astar(free, p.start, p.goal), 1))
+        nodes = int(planner.index.node_cell.size)
+        del planner
+        traced = traced_build_mb(free)
         rss = bench_cli.peak_rss_mb()
         results.setdefault("big", {})[name] = {
-            "build_ms": build, "nodes": int(planner.index.node_cell.size),
-            "median_plan_ms": med(q), "astar_ms": a, "peak_rss_mb": rss,
+            "build_ms": build, "nodes": nodes, "median_plan_ms": med(q), "astar_ms": a,
+            "build_traced_peak_mb": traced, "build_bytes_per_cell": traced * 2**20 / free.size,
+            "peak_rss_mb": rss,
         }  # fmt: skip
-        print(f"# {name}: build {build:.0f} ms, {planner.index.node_cell.size} nodes, "
-              f"peak memory so far {rss:.0f} MB")  # fmt: skip
+        print(f"# {name}: build {build:.0f} ms, {nodes} nodes; the build allocates at most "
+              f"{traced:.0f} MB ({traced * 2**20 / free.size:.0f} bytes a cell, traced), "
+              f"the process peaks at {rss:.0f} MB so far")  # fmt: skip
         line(f"query {name} (median of 20)", med(q), a, "grid A* (one query)")
-        del planner
+
+
+def traced_build_mb(free: np.ndarray) -> float:
+    """Peak memory numpy and Python allocate while a planner is built (tracemalloc), MB."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        GridPlanner(free)
+        return tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
 
 
 def main() -> int:

@@ -68,20 +68,30 @@ def build_roadmap(free: np.ndarray, required: float = 0.0) -> Roadmap:
     t0 = time.perf_counter()
     padded = voronoi.pad(free)
     if required > 0:
-        dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-        clearance = np.maximum(dist - 0.5, 0.0)
-        cfree = (clearance >= required).astype(np.uint8)
-        skeleton, _ = voronoi.voronoi_mask(cfree)
+        # The exact clearance (the precise transform) and the diagram's labelled transform are
+        # both of the map itself: voronoi_mask runs this beside its own.
+        kept = {}
+
+        def grow(obstacles: np.ndarray) -> np.ndarray:
+            dist = cv2.distanceTransform(obstacles, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+            kept["clearance"] = clearance = _clearance(dist)
+            return (clearance >= required).view(np.uint8)
+
+        skeleton, _, cfree = voronoi.voronoi_mask(padded, grow)
+        clearance = kept["clearance"]
     else:
         cfree = padded
-        skeleton, dist = voronoi.voronoi_mask(cfree)
-        # in place, one pass: dist is ours and only the clearance is kept
-        clearance = cv2.threshold(
-            cv2.subtract(dist, 0.5, dst=dist), 0.0, 0.0, cv2.THRESH_TOZERO, dst=dist
-        )[1]
+        skeleton, dist, _ = voronoi.voronoi_mask(cfree)
+        clearance = _clearance(dist)  # dist is ours and only the clearance is kept
     rm = _graph(skeleton, cfree.view(bool), clearance, required)
     rm.build_ms = (time.perf_counter() - t0) * 1e3
     return rm
+
+
+def _clearance(dist: np.ndarray) -> np.ndarray:
+    """Distance to the nearest obstacle cell's edge (not its centre), in place, one pass."""
+    cv2.subtract(dist, 0.5, dst=dist)
+    return cv2.threshold(dist, 0.0, 0.0, cv2.THRESH_TOZERO, dst=dist)[1]
 
 
 def _repair_corners(skel: np.ndarray, free: np.ndarray, idx: np.ndarray, w: int) -> np.ndarray:
