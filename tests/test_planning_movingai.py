@@ -23,9 +23,11 @@ def check_map(name: str, n: int | None) -> dict[str, float]:
     planner = GridPlanner(free)
     ratios, times = [], []
     for p in problems:
-        t0 = time.perf_counter()
+        # CPU time: the work a query costs, which a loaded machine's scheduler can't inflate
+        # by an order of magnitude as it does wall time.
+        t0 = time.process_time()
         res = planner.plan(p.start, p.goal)
-        times.append((time.perf_counter() - t0) * 1e3)
+        times.append((time.process_time() - t0) * 1e3)
         # Every scenario problem is solvable (the file gives its optimum): all must be found.
         assert res.found, (name, p, res.reason)
         assert np.allclose(res.points[0], np.add(p.start, 0.5))
@@ -41,7 +43,7 @@ def check_map(name: str, n: int | None) -> dict[str, float]:
     return {
         "median_ratio": statistics.median(ratios),
         "p95_ratio": float(np.percentile(ratios, 95)),
-        "median_ms": statistics.median(times),
+        "median_cpu_ms": statistics.median(times),
     }
 
 
@@ -52,8 +54,8 @@ def test_sample_of_every_map(name: str) -> None:
     # map keeps close to them.
     assert stats["median_ratio"] <= 1.00, stats
     assert stats["p95_ratio"] <= 1.05, stats
-    # A generous bound (a loaded CI machine): the tight figure is the benchmark's.
-    assert stats["median_ms"] <= 20.0, stats
+    # Measured 1.8-2.8 ms of CPU on a 2-core machine at load 20: the bench has the wall time.
+    assert stats["median_cpu_ms"] <= 10.0, stats
 
 
 @pytest.mark.slow
@@ -62,7 +64,7 @@ def test_every_problem_of_every_map(name: str) -> None:
     stats = check_map(name, None)
     assert stats["median_ratio"] <= 1.00, stats
     assert stats["p95_ratio"] <= 1.04, stats
-    assert stats["median_ms"] <= 20.0, stats  # generous (a loaded machine): the bench has it
+    assert stats["median_cpu_ms"] <= 10.0, stats  # measured 1.8-2.8 ms; the bench: wall
 
 
 def test_robot_radius_closes_one_cell_doors() -> None:

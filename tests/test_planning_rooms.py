@@ -108,16 +108,18 @@ def check(map_path: Path, scen_path: Path, n: int | None) -> dict[str, float]:
     planner = GridPlanner(free)
     ratios, times = [], []
     for p in problems[:n]:
-        t0 = time.perf_counter()
+        # CPU time: the work a query costs, which a loaded machine's scheduler can't inflate
+        # by an order of magnitude as it does wall time.
+        t0 = time.process_time()
         res = planner.plan(p.start, p.goal)
-        times.append((time.perf_counter() - t0) * 1e3)
+        times.append((time.process_time() - t0) * 1e3)
         assert res.found, (map_path.name, p, res.reason)
         assert path_is_valid(free, res.points), (map_path.name, p)
         ratios.append(res.length / p.optimal)
     return {
         "median_ratio": statistics.median(ratios),
         "p95_ratio": float(np.percentile(ratios, 95)),
-        "median_ms": statistics.median(times),
+        "median_cpu_ms": statistics.median(times),
     }
 
 
@@ -127,7 +129,7 @@ def test_every_room_size_is_solved_with_short_valid_paths(maps, room: int) -> No
     median, p95 = BOUNDS[room]
     assert stats["median_ratio"] <= median + 0.02, stats  # 30 problems: a little more spread
     assert stats["p95_ratio"] <= p95 + 0.05, stats
-    assert stats["median_ms"] <= 20.0, stats  # generous (a loaded CI machine): the bench has it
+    assert stats["median_cpu_ms"] <= 10.0, stats  # measured 1.8-2.8 ms; the bench: wall
 
 
 def test_the_bench_cli_runs_on_generated_files(maps) -> None:
@@ -154,4 +156,4 @@ def test_many_problems_of_every_room_size(tmp_path: Path, room: int) -> None:
     median, p95 = BOUNDS[room]
     assert stats["median_ratio"] <= median, stats
     assert stats["p95_ratio"] <= p95, stats
-    assert stats["median_ms"] <= 20.0, stats  # generous (a loaded machine): the bench has it
+    assert stats["median_cpu_ms"] <= 10.0, stats  # measured 1.8-2.8 ms; the bench: wall

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import Future
 from dataclasses import dataclass
 
 import cv2
@@ -22,6 +23,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, depth_first_order
 
 from . import voronoi
+from .sight import Sight
 
 SQRT2 = math.sqrt(2.0)
 
@@ -46,6 +48,9 @@ class Roadmap:
     edge_v_cell: np.ndarray  # (E,) the node cell the chain arrives at
     cell_node: dict[int, int]  # every node-cluster cell -> its node
     build_ms: float
+    # What the query index needs of the free grid alone (`free_grids`), made on the worker
+    # thread while the graph is built; None: the index makes it itself.
+    grids: Future | None = None
 
     @property
     def width(self) -> int:
@@ -83,9 +88,18 @@ def build_roadmap(free: np.ndarray, required: float = 0.0) -> Roadmap:
         cfree = padded
         skeleton, dist, _ = voronoi.voronoi_mask(cfree)
         clearance = _clearance(dist)  # dist is ours and only the clearance is kept
+    grids = voronoi.submit(free_grids, cfree) if cfree.size >= voronoi.PARALLEL_MIN else None
     rm = _graph(skeleton, cfree.view(bool), clearance, required)
+    rm.grids = grids
     rm.build_ms = (time.perf_counter() - t0) * 1e3
     return rm
+
+
+def free_grids(free_u8: np.ndarray) -> tuple[Sight, int, np.ndarray]:
+    """Line of sight and the free regions (4-connected: a diagonal step needs both cells beside
+    it free) of a padded uint8 grid: (Sight, number of labels, label image)."""
+    n_reg, reg = cv2.connectedComponents(free_u8, connectivity=4, ltype=cv2.CV_32S)
+    return Sight(free_u8.view(bool)), n_reg, reg
 
 
 def _clearance(dist: np.ndarray) -> np.ndarray:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -41,6 +41,11 @@ def _pool() -> ThreadPoolExecutor:
     if _POOL is None:
         _POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="voronoi")
     return _POOL
+
+
+def submit(fn: Callable, *args) -> Future:
+    """Run fn(*args) on the planner's worker thread."""
+    return _pool().submit(fn, *args)
 
 
 _LOCAL = threading.local()
