@@ -94,40 +94,59 @@ def bench_new_map(results: dict) -> None:
     padded = voronoi.pad(free)
     required = ROBOT / CELL
     GridPlanner(free)  # warm: imports, thread pool, scratch buffers
-    rows = {}
-    for name, req in (("point robot", 0.0), (f"robot {ROBOT:.2f} m", required)):
-        # Only the figures are kept: holding on to the planners would make each build pay for
-        # fresh pages, which a gateway replacing its planner does not.
-        parts: list[tuple[float, float, int]] = []
-
-        def build(req=req, parts=parts):
-            p = GridPlanner(free, req)
-            parts.append((p.roadmap.build_ms, p.index.build_ms, int(p.index.node_cell.size)))
-
-        total = times_ms(build, BUILDS)
-        rows[name] = {
-            "build_ms": med(total),
-            "voronoi_graph_ms": med([a for a, _, _ in parts]),
-            "query_index_ms": med([b for _, b, _ in parts]),
-            "nodes": parts[-1][2],
-        }
-    labels = np.empty(padded.shape, np.int32)
-    label = cv2.DIST_LABEL_PIXEL
-    ldt = med(times_ms(lambda: cv2.distanceTransformWithLabels(
-        padded, cv2.DIST_L2, 5, labels=labels, labelType=label), BUILDS))  # fmt: skip
-    exact = med(times_ms(lambda: cv2.distanceTransform(
-        padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE), BUILDS))  # fmt: skip
-    pair = random_pairs(free, 1, 3)[0]
-    astar_ms = med(times_ms(lambda: astar(free, pair.start, pair.goal), 3))
+    GridPlanner(free, required)
     try:
         from skimage.morphology import skeletonize
     except ImportError:
-        skel = None
+        skeletonize = None
         print("# scikit-image not installed: no skeletonize baseline")
-    else:
-        skel = med(times_ms(lambda: skeletonize(padded.astype(bool)), 5))
+    robots = (("point robot", 0.0), (f"robot {ROBOT:.2f} m", required))
+    labels = np.empty(padded.shape, np.int32)
+    grid = padded.astype(bool)
+
+    def ldt_once() -> None:
+        cv2.distanceTransformWithLabels(
+            padded, cv2.DIST_L2, 5, labels=labels, labelType=cv2.DIST_LABEL_PIXEL
+        )
+
+    def exact_once() -> None:
+        cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+
+    # Interleaved rounds (each build, then each baseline, BUILDS times), so that a machine
+    # whose load changes from second to second weighs on ours and the baselines alike.  Only
+    # the figures are kept: holding on to the planners would make each build pay for fresh
+    # pages, which a gateway replacing its planner does not.
+    parts: dict[str, list[tuple[float, float, float, int]]] = {n: [] for n, _ in robots}
+    ldt_t, exact_t, skel_t = [], [], []
+    for _ in range(BUILDS):
+        for name, req in robots:
+            t0 = time.perf_counter()
+            p = GridPlanner(free, req)
+            ms = (time.perf_counter() - t0) * 1e3
+            parts[name].append(
+                (ms, p.roadmap.build_ms, p.index.build_ms, int(p.index.node_cell.size))
+            )
+            del p
+        ldt_t += times_ms(ldt_once, 1)
+        exact_t += times_ms(exact_once, 1)
+        if skeletonize is not None:
+            skel_t += times_ms(lambda: skeletonize(grid), 1)
+    rows = {
+        name: {
+            "build_ms": med([t for t, _, _, _ in got]),
+            "voronoi_graph_ms": med([a for _, a, _, _ in got]),
+            "query_index_ms": med([b for _, _, b, _ in got]),
+            "nodes": got[-1][3],
+        }
+        for name, got in parts.items()
+    }
+    ldt, exact = med(ldt_t), med(exact_t)
+    skel = med(skel_t) if skel_t else None
+    pair = random_pairs(free, 1, 3)[0]
+    astar_ms = med(times_ms(lambda: astar(free, pair.start, pair.goal), 3))
     print("# new 640x480 room mask -> first query answered (median of "
-          f"{BUILDS} warm builds; everything: transform, diagram, graph, query index)")  # fmt: skip
+          f"{BUILDS} warm builds, interleaved with the baselines; everything: transforms, "
+          "diagram, graph, query index)")  # fmt: skip
     for name, r in rows.items():
         if skel is not None:
             line(f"new map, {name} ({r['nodes']} nodes)", r["build_ms"], skel,
