@@ -9,15 +9,12 @@ import pytest
 from host.planning import voronoi
 
 
-def reference(free_u8: np.ndarray, grown_u8: np.ndarray | None = None) -> np.ndarray:
-    """The diagram of `grown_u8`'s obstacles (default: the map's own) from the map's labels."""
+def reference(free_u8: np.ndarray) -> np.ndarray:
     dist, labels = cv2.distanceTransformWithLabels(
         free_u8, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL
     )
     h, w = free_u8.shape
     zeros = np.flatnonzero(free_u8.ravel() == 0)
-    if grown_u8 is not None:
-        free_u8 = grown_u8
     _, comp_img = cv2.connectedComponents(1 - free_u8, connectivity=8)
     nearest = np.r_[0, comp_img.ravel()[zeros]].astype(np.int64)[labels]
     free = free_u8.astype(bool)
@@ -34,10 +31,8 @@ def reference(free_u8: np.ndarray, grown_u8: np.ndarray | None = None) -> np.nda
     ridge[:, 1:-1] = (d[:, 1:-1] > d[:, :-2]) & (d[:, 1:-1] >= d[:, 2:])
     ridge[1:-1] |= (d[1:-1] > d[:-2]) & (d[1:-1] >= d[2:])
     ridge &= ~mark
-    ridge &= free
-    fr = free_u8.ravel()
     for c in np.flatnonzero(ridge):
-        if (fr[c - 1] == fr[c + 1] == 0) or (fr[c - w] == fr[c + w] == 0):
+        if (d.flat[c - 1] == d.flat[c + 1] == 0) or (d.flat[c - w] == d.flat[c + w] == 0):
             mark.flat[c] = True  # a one-cell-wide passage
             continue
         zc = zeros[labels.flat[c] - 1]
@@ -72,24 +67,10 @@ def grids():
 @pytest.mark.parametrize("free", list(grids()))
 def test_voronoi_mask_matches_reference(free):
     padded = voronoi.pad(free)
-    mark, dist, same = voronoi.voronoi_mask(padded)
-    assert same is padded
+    mark, dist = voronoi.voronoi_mask(padded)
     assert mark.dtype == bool and mark.shape == padded.shape
     assert np.array_equal(mark, reference(padded))
     assert not (mark & (padded == 0)).any()
-
-
-@pytest.mark.parametrize("free", list(grids()))
-def test_the_diagram_of_grown_obstacles_comes_from_the_maps_own_labels(free):
-    """With `grow` (the robot's clearance), one labelled transform of the map gives the diagram
-    of the grown obstacles; every cell of it is free for the robot."""
-    padded = voronoi.pad(free)
-    dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    grown = (dist - 0.5 >= 1.5).astype(np.uint8)
-    mark, _, got = voronoi.voronoi_mask(padded, lambda _: grown)
-    assert got is grown
-    assert np.array_equal(mark, reference(padded, grown))
-    assert not (mark & (grown == 0)).any()
 
 
 def test_voronoi_mask_threads_agree():

@@ -26,6 +26,7 @@ import math
 import time
 from collections import deque
 
+import cv2
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csr_matrix
@@ -33,7 +34,8 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
 from . import voronoi
-from .roadmap import Roadmap, free_grids
+from .roadmap import Roadmap
+from .sight import Sight
 
 SQRT2 = math.sqrt(2.0)
 # A node search first stops at SEARCH_RATIO x the straight distance (+ SEARCH_SLACK cells; tried
@@ -59,9 +61,7 @@ class QueryIndex:
     def __init__(self, rm: Roadmap) -> None:
         t0 = time.perf_counter()
         self.rm = rm
-        grids = rm.grids.result() if rm.grids is not None else free_grids(rm.free.view(np.uint8))
-        rm.grids = None  # the index owns them now (patch.py changes both)
-        self.sight, n_reg, reg = grids
+        self.sight = Sight(rm.free)
         w = rm.width
         self.w = w
         size = rm.free.size
@@ -69,6 +69,9 @@ class QueryIndex:
         self._clear = rm.clearance.ravel()
 
         # Free regions (4-connected: a diagonal step needs both cells beside it free).
+        n_reg, reg = cv2.connectedComponents(
+            rm.free.view(np.uint8), connectivity=4, ltype=cv2.CV_32S
+        )
         self.region = reg.ravel()
         node_cell = rm.node_cell.tolist()
         cell_node = dict(rm.cell_node)

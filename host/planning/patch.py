@@ -106,63 +106,6 @@ def patch(ix: QueryIndex, free: np.ndarray, box: tuple[int, int, int, int]) -> b
     return True
 
 
-def _simplified(ix: QueryIndex, new: _Flat, kept: dict[int, tuple[int, int, int]]):
-    """The new edges' polylines, as `QueryIndex._simplify` gives them.  A part of an old edge
-    keeps the old edge's vertices inside it: each of its chords (and the new ones to its ends)
-    stays where the new map leaves it clear; where not, its stretch of grid steps is pulled
-    again.  So only what the change touched is string-pulled: those stretches and the
-    window's new paths."""
-    reuse: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    segs_a, segs_b, owner = [], [], []
-    for k, (e, lo, hi) in kept.items():
-        old_pos = ix.poly_pos[e]
-        at = np.flatnonzero((old_pos > lo) & (old_pos < hi - 1))
-        pos = np.r_[lo, old_pos[at], hi - 1] - lo
-        pts = np.concatenate([ix.points(new[k][[0]]), ix.poly[e][at], ix.points(new[k][[-1]])])
-        reuse[k] = (pos, pts)
-        segs_a.append(pts[:-1])
-        segs_b.append(pts[1:])
-        owner.append(np.full(pts.shape[0] - 1, k))
-    if reuse:
-        clear = ix.sight.visible(np.concatenate(segs_a), np.concatenate(segs_b))
-        owner_all = np.concatenate(owner)
-        stretches = []  # (part, its dense from): a blocked chord's grid steps, pulled again
-        for k in list(reuse):
-            pos = reuse[k][0]
-            for i in np.flatnonzero(~clear[owner_all == k]).tolist():
-                stretches.append((k, int(pos[i]), int(pos[i + 1])))
-        if stretches:
-            _, s_pos, _ = ix._simplify(_Flat.of([new[k][a : b + 1] for k, a, b in stretches]))
-            more: dict[int, list[np.ndarray]] = {}
-            for j, (k, a, _) in enumerate(stretches):
-                more.setdefault(k, []).append(s_pos[j] + a)
-            for k, extra in more.items():
-                pos = np.unique(np.concatenate([reuse[k][0], *extra]))
-                reuse[k] = (pos, ix.points(new[k][pos]))
-    fresh = [k for k in range(len(new)) if k not in reuse]
-    if fresh:
-        sub = _Flat.of([new[k] for k in fresh])
-        f_poly, f_pos, _ = ix._simplify(sub)
-        for j, k in enumerate(fresh):
-            reuse[k] = (f_pos[j], f_poly[j])
-    polys = [reuse[k][1] for k in range(len(new))]
-    poss = [reuse[k][0] for k in range(len(new))]
-    sizes = np.array([p.shape[0] for p in polys], dtype=np.int64)
-    starts = np.r_[0, np.cumsum(sizes)]
-    flat = np.concatenate(polys)
-    seg = np.zeros(flat.shape[0])
-    if flat.shape[0] > 1:
-        seg[1:] = np.hypot(*(flat[1:] - flat[:-1]).T)
-    seg[starts[:-1]] = 0.0
-    cum = np.cumsum(seg)
-    cum -= np.repeat(cum[starts[:-1]], sizes)
-    return (
-        _Flat(flat, starts),
-        _Flat(np.concatenate(poss).astype(np.int64), starts),
-        _Flat(cum, starts),
-    )
-
-
 def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int], cfree: np.ndarray) -> bool:
     """Cut every active edge entering the window at its rim and join the rims inside it."""
     wy0, wy1, wx0, wx1 = win
@@ -195,7 +138,6 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int], cfree: np.ndarr
     crossing: dict[int, int] = {}  # cell -> node id (new or existing)
     parts: list[np.ndarray] = []
     ends: list[tuple[int, int]] = []
-    kept: dict[int, tuple[int, int, int]] = {}  # part -> (its old edge, dense from, to)
 
     def node_at(cell: int, existing: int) -> int:
         if existing >= 0:
@@ -217,17 +159,14 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int], cfree: np.ndarr
             if i0 > 1:
                 parts.append(cells[:i0])
                 ends.append((u, a))
-                kept[len(parts) - 1] = (e, 0, i0)
         if i1 < cells.size - 1:  # from the rim on to v
             b = node_at(int(cells[i1 + 1]), v if i1 == cells.size - 2 else -1)
             if i1 < cells.size - 2:
                 parts.append(cells[i1 + 1 :])
                 ends.append((b, v))
-                kept[len(parts) - 1] = (e, i1 + 1, cells.size)
     for e in chords.tolist():
         parts.append(dense[e])
         ends.append((int(ix.edge_u[e]), int(ix.edge_v[e])))
-        kept[len(parts) - 1] = (e, 0, int(dense.starts[e + 1] - dense.starts[e]))
     hit = np.r_[hit, chords]
     if len(crossing) > PATCH_MAX_CROSSINGS:
         return False
@@ -276,7 +215,7 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int], cfree: np.ndarr
         ix.dense = _Flat.join(dense, parts)
         new = _Flat(ix.dense.flat[dense.starts[-1] :], ix.dense.starts[first:] - dense.starts[-1])
         ix._place(first)
-        poly, pos, cum = _simplified(ix, new, kept)
+        poly, pos, cum = ix._simplify(new)
         ix.poly = _Flat.join_pts(ix.poly, poly)
         ix.poly_pos = _Flat.join_pts(ix.poly_pos, pos)
         ix.poly_cum = _Flat.join_pts(ix.poly_cum, cum)

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 import time
-from concurrent.futures import Future
 from dataclasses import dataclass
 
 import cv2
@@ -23,7 +22,6 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, depth_first_order
 
 from . import voronoi
-from .sight import Sight
 
 SQRT2 = math.sqrt(2.0)
 
@@ -48,9 +46,6 @@ class Roadmap:
     edge_v_cell: np.ndarray  # (E,) the node cell the chain arrives at
     cell_node: dict[int, int]  # every node-cluster cell -> its node
     build_ms: float
-    # What the query index needs of the free grid alone (`free_grids`), made on the worker
-    # thread while the graph is built; None: the index makes it itself.
-    grids: Future | None = None
 
     @property
     def width(self) -> int:
@@ -73,39 +68,20 @@ def build_roadmap(free: np.ndarray, required: float = 0.0) -> Roadmap:
     t0 = time.perf_counter()
     padded = voronoi.pad(free)
     if required > 0:
-        # The exact clearance (the precise transform) and the diagram's labelled transform are
-        # both of the map itself: voronoi_mask runs this beside its own.
-        kept = {}
-
-        def grow(obstacles: np.ndarray) -> np.ndarray:
-            dist = cv2.distanceTransform(obstacles, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-            kept["clearance"] = clearance = _clearance(dist)
-            return (clearance >= required).view(np.uint8)
-
-        skeleton, _, cfree = voronoi.voronoi_mask(padded, grow)
-        clearance = kept["clearance"]
+        dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        clearance = np.maximum(dist - 0.5, 0.0)
+        cfree = (clearance >= required).astype(np.uint8)
+        skeleton, _ = voronoi.voronoi_mask(cfree)
     else:
         cfree = padded
-        skeleton, dist, _ = voronoi.voronoi_mask(cfree)
-        clearance = _clearance(dist)  # dist is ours and only the clearance is kept
-    grids = voronoi.submit(free_grids, cfree) if cfree.size >= voronoi.PARALLEL_MIN else None
+        skeleton, dist = voronoi.voronoi_mask(cfree)
+        # in place, one pass: dist is ours and only the clearance is kept
+        clearance = cv2.threshold(
+            cv2.subtract(dist, 0.5, dst=dist), 0.0, 0.0, cv2.THRESH_TOZERO, dst=dist
+        )[1]
     rm = _graph(skeleton, cfree.view(bool), clearance, required)
-    rm.grids = grids
     rm.build_ms = (time.perf_counter() - t0) * 1e3
     return rm
-
-
-def free_grids(free_u8: np.ndarray) -> tuple[Sight, int, np.ndarray]:
-    """Line of sight and the free regions (4-connected: a diagonal step needs both cells beside
-    it free) of a padded uint8 grid: (Sight, number of labels, label image)."""
-    n_reg, reg = cv2.connectedComponents(free_u8, connectivity=4, ltype=cv2.CV_32S)
-    return Sight(free_u8.view(bool)), n_reg, reg
-
-
-def _clearance(dist: np.ndarray) -> np.ndarray:
-    """Distance to the nearest obstacle cell's edge (not its centre), in place, one pass."""
-    cv2.subtract(dist, 0.5, dst=dist)
-    return cv2.threshold(dist, 0.0, 0.0, cv2.THRESH_TOZERO, dst=dist)[1]
 
 
 def _repair_corners(skel: np.ndarray, free: np.ndarray, idx: np.ndarray, w: int) -> np.ndarray:

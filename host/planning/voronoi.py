@@ -12,8 +12,7 @@ This replaces iterative thinning of the whole free space (Murali et al.'s chamfe
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -43,11 +42,6 @@ def _pool() -> ThreadPoolExecutor:
     return _POOL
 
 
-def submit(fn: Callable, *args) -> Future:
-    """Run fn(*args) on the planner's worker thread."""
-    return _pool().submit(fn, *args)
-
-
 _LOCAL = threading.local()
 
 
@@ -64,32 +58,22 @@ def scratch(name: str, shape: tuple[int, ...], dtype) -> np.ndarray:
     return a
 
 
-def _obstacle_side(
-    free_u8: np.ndarray, obstacles_u8: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Blocked cells of `free_u8` (0/1), the flat indices of the obstacle cells of
-    `obstacles_u8`, and the table: pixel label -> component of `free_u8`'s blocked cells.
+def _obstacle_side(free_u8: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Blocked cells (0/1), their flat indices, and the pixel label -> obstacle component table.
 
-    Pixel label k of `distanceTransformWithLabels` on `obstacles_u8` is its k-th blocked cell in
-    raster order.  Every obstacle cell is blocked in `free_u8` too (the same map, or the same
-    map with its obstacles grown), so each has a component.  The table has a small dtype so the
-    one grid-wide lookup (np.take) moves few bytes; labels are >= 1 everywhere, so entry 0 is
-    never read.
+    Pixel label k of `distanceTransformWithLabels` is the k-th blocked cell in raster order.  The
+    table has a small dtype so the one grid-wide lookup (np.take) moves few bytes; labels are
+    >= 1 everywhere, so entry 0 is never read.
     """
     blocked_b = free_u8 == 0
     blocked = blocked_b.view(np.uint8)
-    zeros = np.flatnonzero(blocked_b if obstacles_u8 is free_u8 else obstacles_u8 == 0)
+    zeros = np.flatnonzero(blocked_b)
     comp_img = scratch("comp", free_u8.shape, np.int32)
     n_comp, _ = cv2.connectedComponents(blocked, labels=comp_img, connectivity=8)
     lut = np.empty(zeros.size + 1, dtype=np.uint8 if n_comp < 256 else np.int32)
     lut[0] = 0
     np.take(comp_img.ravel(), zeros, out=lut[1:], mode="clip")
     return blocked, zeros, lut
-
-
-def _grown_side(obstacles_u8: np.ndarray, grow: Callable[[np.ndarray], np.ndarray]):
-    free_u8 = grow(obstacles_u8)
-    return free_u8, _obstacle_side(free_u8, obstacles_u8)
 
 
 def _ridge(d: np.ndarray) -> np.ndarray:
@@ -105,19 +89,10 @@ def _ridge(d: np.ndarray) -> np.ndarray:
     return ridge
 
 
-def voronoi_mask(
-    obstacles_u8: np.ndarray, grow: Callable[[np.ndarray], np.ndarray] | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Voronoi cells of a padded uint8 grid (1 = free): (cells, distance transform, free grid).
+def voronoi_mask(free_u8: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Voronoi cells of a padded uint8 grid (1 = free) and its distance transform (cells).
 
-    With `grow` (the map -> the padded uint8 grid of cells free for the robot, its obstacles
-    grown), the diagram is that of the grown obstacles.  It still comes from one labelled
-    transform of the map itself: a cell's nearest grown obstacle is the one holding its nearest
-    obstacle cell (the way there runs inside the grown obstacle), so the labels only need the
-    grown components, and `grow` (a transform of its own) runs beside this one.  The distances
-    returned are to the map's obstacles.
-
-    Two kinds of cells, from the labelled distance transform:
+    Two kinds of cells, from one labelled distance transform:
     - component boundaries: of each pair of 4-neighbours whose nearest obstacle components
       differ, one cell is marked (the left/upper one, or the free one when the other is
       blocked: blocked cells carry their own component, so a one-cell doorway between two wall
@@ -131,26 +106,15 @@ def voronoi_mask(
     # The obstacle side (blocked cells, their components, the label -> component table) does
     # not depend on the distance transform: on a worker thread it runs while cv2 (which drops
     # the GIL) does the transform, the one step that is most of the time.
-    parallel = obstacles_u8.size >= PARALLEL_MIN
-    side = None
-    if grow is not None:
-        if parallel:
-            side = _pool().submit(_grown_side, obstacles_u8, grow)
-        else:
-            side = _Done(_grown_side(obstacles_u8, grow))
-    elif parallel:
-        side = _pool().submit(lambda: (obstacles_u8, _obstacle_side(obstacles_u8, obstacles_u8)))
-    labels = scratch("labels", obstacles_u8.shape, np.int32)
+    side = _pool().submit(_obstacle_side, free_u8) if free_u8.size >= PARALLEL_MIN else None
+    labels = scratch("labels", free_u8.shape, np.int32)
     dist, _ = cv2.distanceTransformWithLabels(
-        obstacles_u8, cv2.DIST_L2, 5, labels=labels, labelType=cv2.DIST_LABEL_PIXEL
+        free_u8, cv2.DIST_L2, 5, labels=labels, labelType=cv2.DIST_LABEL_PIXEL
     )
-    h, w = obstacles_u8.shape
-    if side is None:
-        free_u8, (blocked, zeros, lut) = obstacles_u8, _obstacle_side(obstacles_u8, obstacles_u8)
-    else:
-        free_u8, (blocked, zeros, lut) = side.result()
+    h, w = free_u8.shape
+    blocked, zeros, lut = side.result() if side is not None else _obstacle_side(free_u8)
     # Ridge cells need only the distances: again on the worker, beside the component boundaries.
-    ridge_f = _pool().submit(_ridge, dist) if parallel else None
+    ridge_f = _pool().submit(_ridge, dist) if side is not None else None
     nearest = scratch("nearest", labels.shape, lut.dtype)
     np.take(lut, labels, out=nearest, mode="clip")  # clip: no bounds checks
     # Component boundaries: of each differing pair, the first cell if free, else the second;
@@ -169,11 +133,9 @@ def voronoi_mask(
     d = dist
     ridge = ridge_f.result() if ridge_f is not None else _ridge(dist)
     ridge = cv2.bitwise_and(ridge, cv2.compare(mark, 0, cv2.CMP_EQ))
-    if free_u8 is not obstacles_u8:  # cells the robot can't be in may still be maxima
-        ridge = cv2.bitwise_and(ridge, free_u8)
-    pts = cv2.findNonZero(ridge)  # obstacle cells have d = 0: never a strict maximum
+    pts = cv2.findNonZero(ridge)  # blocked cells have d = 0: never a strict maximum
     if pts is None:
-        return mark.view(bool), dist, free_u8
+        return mark.view(bool), dist
     pts = pts.reshape(-1, 2)
     cand = pts[:, 1].astype(np.int64) * w + pts[:, 0]
     lab, df, near = labels.ravel(), d.ravel(), nearest.ravel()
@@ -188,18 +150,7 @@ def voronoi_mask(
         far |= apart & (near[nb] == kc)  # across components is the first kind's job
     # A one-cell-wide passage (blocked on both sides across it) is its own medial axis, but its
     # two walls' nearest points are too close for the test above: mark it as it is.
-    fr = free_u8.ravel()
-    thin = ((fr[cand + 1] == 0) & (fr[cand - 1] == 0)) | ((fr[cand + w] == 0) & (fr[cand - w] == 0))
+    thin = ((df[cand + 1] == 0) & (df[cand - 1] == 0)) | ((df[cand + w] == 0) & (df[cand - w] == 0))
     mark.ravel()[cand[far | thin]] = 1
     mark = mark.view(bool)
-    return mark, dist, free_u8
-
-
-class _Done:
-    """A result already there, read like a future's."""
-
-    def __init__(self, value) -> None:
-        self.value = value
-
-    def result(self):
-        return self.value
+    return mark, dist
