@@ -196,20 +196,23 @@ def bench_small_change(results: dict) -> None:
 def bench_queries(name: str, free: np.ndarray, problems, results: dict, astar_n: int) -> None:
     planner = GridPlanner(free)
     builds = times_ms(lambda: GridPlanner(free), 5)
-    ours, ratios, found = [], [], 0
-    for p in problems:
-        t0 = time.perf_counter()
+    ours, cpu, ratios, found = [], [], [], 0
+    step = max(1, len(problems) // astar_n)
+    base: list[float] = []
+    for i, p in enumerate(problems):
+        t0, c0 = time.perf_counter(), time.process_time()
         res = planner.plan(p.start, p.goal)
         ours.append((time.perf_counter() - t0) * 1e3)
+        # CPU time too: the work a query costs, which the machine's load inflates far less
+        # than wall time (what the tests bound).
+        cpu.append((time.process_time() - c0) * 1e3)
         found += res.found
         if res.found and p.optimal > 0:
             ratios.append(res.length / p.optimal)
-    step = max(1, len(problems) // astar_n)
-    base: list[float] = []
-    for p in problems[::step][:astar_n]:
-        t0 = time.perf_counter()
-        astar(free, p.start, p.goal)
-        base.append((time.perf_counter() - t0) * 1e3)
+        if i % step == 0 and len(base) < astar_n:  # interleaved: the same load on both
+            t0 = time.perf_counter()
+            astar(free, p.start, p.goal)
+            base.append((time.perf_counter() - t0) * 1e3)
     r = {
         "problems": len(problems),
         "found": found,
@@ -217,6 +220,8 @@ def bench_queries(name: str, free: np.ndarray, problems, results: dict, astar_n:
         "nodes": int(planner.index.node_cell.size),
         "median_plan_ms": med(ours),
         "p95_plan_ms": float(np.percentile(ours, 95)),
+        "median_plan_cpu_ms": med(cpu),
+        "p95_plan_cpu_ms": float(np.percentile(cpu, 95)),
         "astar_median_ms": med(base),
     }
     if ratios:
@@ -226,7 +231,9 @@ def bench_queries(name: str, free: np.ndarray, problems, results: dict, astar_n:
     ratio = (f"; length/optimum median {r['median_ratio']:.3f}, p95 {r['p95_ratio']:.3f}"
              if ratios else "")  # fmt: skip
     print(f"# {name}: {found}/{len(problems)} found, build {r['build_ms']:.1f} ms, "
-          f"{r['nodes']} nodes, query p95 {r['p95_plan_ms']:.3f} ms{ratio}")  # fmt: skip
+          f"{r['nodes']} nodes, query p95 {r['p95_plan_ms']:.3f} ms, query CPU time median "
+          f"{r['median_plan_cpu_ms']:.3f} ms (p95 {r['p95_plan_cpu_ms']:.3f} ms)"
+          f"{ratio}")  # fmt: skip
     line(f"query {name} (median)", r["median_plan_ms"], r["astar_median_ms"],
          f"grid A* (median of {len(base)})")  # fmt: skip
 
