@@ -8,7 +8,8 @@ measured in the same run, and written to out/bench-planning.json.
   path replanned, against a full rebuild and replan, and against grid A*.
 - Queries against grid A* (8-connected, octile, no corner cutting) on the room mask, the Moving
   AI 8room maps and our own 16/32/64-room maps (host/planning/roomgen.py).
-- 1024x1024 maps: build time, node count and the process's peak memory.
+- 1024x1024 maps: build time, node count, what the build allocates at most (traced) and the
+  process's peak memory.
 """
 
 from __future__ import annotations
@@ -93,50 +94,75 @@ def bench_new_map(results: dict) -> None:
     padded = voronoi.pad(free)
     required = ROBOT / CELL
     GridPlanner(free)  # warm: imports, thread pool, scratch buffers
-    rows = {}
-    for name, req in (("point robot", 0.0), (f"robot {ROBOT:.2f} m", required)):
-        # Only the figures are kept: holding on to the planners would make each build pay for
-        # fresh pages, which a gateway replacing its planner does not.
-        parts: list[tuple[float, float, int]] = []
-
-        def build(req=req, parts=parts):
-            p = GridPlanner(free, req)
-            parts.append((p.roadmap.build_ms, p.index.build_ms, int(p.index.node_cell.size)))
-
-        total = times_ms(build, BUILDS)
-        rows[name] = {
-            "build_ms": med(total),
-            "voronoi_graph_ms": med([a for a, _, _ in parts]),
-            "query_index_ms": med([b for _, b, _ in parts]),
-            "nodes": parts[-1][2],
-        }
-    labels = np.empty(padded.shape, np.int32)
-    label = cv2.DIST_LABEL_PIXEL
-    ldt = med(times_ms(lambda: cv2.distanceTransformWithLabels(
-        padded, cv2.DIST_L2, 5, labels=labels, labelType=label), BUILDS))  # fmt: skip
-    pair = random_pairs(free, 1, 3)[0]
-    astar_ms = med(times_ms(lambda: astar(free, pair.start, pair.goal), 3))
+    GridPlanner(free, required)
     try:
         from skimage.morphology import skeletonize
     except ImportError:
-        skel = None
+        skeletonize = None
         print("# scikit-image not installed: no skeletonize baseline")
-    else:
-        skel = med(times_ms(lambda: skeletonize(padded.astype(bool)), 5))
+    robots = (("point robot", 0.0), (f"robot {ROBOT:.2f} m", required))
+    labels = np.empty(padded.shape, np.int32)
+    grid = padded.astype(bool)
+
+    def ldt_once() -> None:
+        cv2.distanceTransformWithLabels(
+            padded, cv2.DIST_L2, 5, labels=labels, labelType=cv2.DIST_LABEL_PIXEL
+        )
+
+    def exact_once() -> None:
+        cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+
+    # Interleaved rounds (each build, then each baseline, BUILDS times), so that a machine
+    # whose load changes from second to second weighs on ours and the baselines alike.  Only
+    # the figures are kept: holding on to the planners would make each build pay for fresh
+    # pages, which a gateway replacing its planner does not.
+    parts: dict[str, list[tuple[float, float, float, int]]] = {n: [] for n, _ in robots}
+    ldt_t, exact_t, skel_t = [], [], []
+    for _ in range(BUILDS):
+        for name, req in robots:
+            t0 = time.perf_counter()
+            p = GridPlanner(free, req)
+            ms = (time.perf_counter() - t0) * 1e3
+            parts[name].append(
+                (ms, p.roadmap.build_ms, p.index.build_ms, int(p.index.node_cell.size))
+            )
+            del p
+        ldt_t += times_ms(ldt_once, 1)
+        exact_t += times_ms(exact_once, 1)
+        if skeletonize is not None:
+            skel_t += times_ms(lambda: skeletonize(grid), 1)
+    rows = {
+        name: {
+            "build_ms": med([t for t, _, _, _ in got]),
+            "voronoi_graph_ms": med([a for _, a, _, _ in got]),
+            "query_index_ms": med([b for _, _, b, _ in got]),
+            "nodes": got[-1][3],
+        }
+        for name, got in parts.items()
+    }
+    ldt, exact = med(ldt_t), med(exact_t)
+    skel = med(skel_t) if skel_t else None
+    pair = random_pairs(free, 1, 3)[0]
+    astar_ms = med(times_ms(lambda: astar(free, pair.start, pair.goal), 3))
     print("# new 640x480 room mask -> first query answered (median of "
-          f"{BUILDS} warm builds; everything: transform, diagram, graph, query index)")  # fmt: skip
+          f"{BUILDS} warm builds, interleaved with the baselines; everything: transforms, "
+          "diagram, graph, query index)")  # fmt: skip
     for name, r in rows.items():
         if skel is not None:
             line(f"new map, {name} ({r['nodes']} nodes)", r["build_ms"], skel,
                  "skeletonize alone")  # fmt: skip
         print(f"  {'Voronoi + graph':<44} {r['voronoi_graph_ms']:9.3f} ms;   query index "
               f"{r['query_index_ms']:.3f} ms")  # fmt: skip
-    print(f"  {'labelled distance transform alone':<44} {ldt:9.3f} ms")
     base = rows["point robot"]["build_ms"]
+    robot = rows[f"robot {ROBOT:.2f} m"]["build_ms"]
     line("new map, point robot", base, astar_ms, "one grid A* query, no build")
+    # What no build can go below: the transforms it starts from (the ratio is < 1).
+    line("new map, point robot", base, ldt, "labelled distance transform")
+    line(f"new map, robot {ROBOT:.2f} m", robot, ldt + exact, "labelled + exact transforms")
     results["room_640x480"] = {
         "new_map": rows,
         "labelled_distance_transform_ms": ldt,
+        "exact_distance_transform_ms": exact,
         "skeletonize_ms": skel,
         "astar_one_query_ms": astar_ms,
     }
@@ -170,20 +196,23 @@ def bench_small_change(results: dict) -> None:
 def bench_queries(name: str, free: np.ndarray, problems, results: dict, astar_n: int) -> None:
     planner = GridPlanner(free)
     builds = times_ms(lambda: GridPlanner(free), 5)
-    ours, ratios, found = [], [], 0
-    for p in problems:
-        t0 = time.perf_counter()
+    ours, cpu, ratios, found = [], [], [], 0
+    step = max(1, len(problems) // astar_n)
+    base: list[float] = []
+    for i, p in enumerate(problems):
+        t0, c0 = time.perf_counter(), time.process_time()
         res = planner.plan(p.start, p.goal)
         ours.append((time.perf_counter() - t0) * 1e3)
+        # CPU time too: the work a query costs, which the machine's load inflates far less
+        # than wall time (what the tests bound).
+        cpu.append((time.process_time() - c0) * 1e3)
         found += res.found
         if res.found and p.optimal > 0:
             ratios.append(res.length / p.optimal)
-    step = max(1, len(problems) // astar_n)
-    base: list[float] = []
-    for p in problems[::step][:astar_n]:
-        t0 = time.perf_counter()
-        astar(free, p.start, p.goal)
-        base.append((time.perf_counter() - t0) * 1e3)
+        if i % step == 0 and len(base) < astar_n:  # interleaved: the same load on both
+            t0 = time.perf_counter()
+            astar(free, p.start, p.goal)
+            base.append((time.perf_counter() - t0) * 1e3)
     r = {
         "problems": len(problems),
         "found": found,
@@ -191,6 +220,8 @@ def bench_queries(name: str, free: np.ndarray, problems, results: dict, astar_n:
         "nodes": int(planner.index.node_cell.size),
         "median_plan_ms": med(ours),
         "p95_plan_ms": float(np.percentile(ours, 95)),
+        "median_plan_cpu_ms": med(cpu),
+        "p95_plan_cpu_ms": float(np.percentile(cpu, 95)),
         "astar_median_ms": med(base),
     }
     if ratios:
@@ -200,7 +231,9 @@ def bench_queries(name: str, free: np.ndarray, problems, results: dict, astar_n:
     ratio = (f"; length/optimum median {r['median_ratio']:.3f}, p95 {r['p95_ratio']:.3f}"
              if ratios else "")  # fmt: skip
     print(f"# {name}: {found}/{len(problems)} found, build {r['build_ms']:.1f} ms, "
-          f"{r['nodes']} nodes, query p95 {r['p95_plan_ms']:.3f} ms{ratio}")  # fmt: skip
+          f"{r['nodes']} nodes, query p95 {r['p95_plan_ms']:.3f} ms, query CPU time median "
+          f"{r['median_plan_cpu_ms']:.3f} ms (p95 {r['p95_plan_cpu_ms']:.3f} ms)"
+          f"{ratio}")  # fmt: skip
     line(f"query {name} (median)", r["median_plan_ms"], r["astar_median_ms"],
          f"grid A* (median of {len(base)})")  # fmt: skip
 
@@ -224,15 +257,31 @@ def bench_big(results: dict) -> None:
             q.append((time.perf_counter() - t0) * 1e3)
         p = problems[0]
         a = med(times_ms(lambda free=free, p=p: astar(free, p.start, p.goal), 1))
+        nodes = int(planner.index.node_cell.size)
+        del planner
+        traced = traced_build_mb(free)
         rss = bench_cli.peak_rss_mb()
         results.setdefault("big", {})[name] = {
-            "build_ms": build, "nodes": int(planner.index.node_cell.size),
-            "median_plan_ms": med(q), "astar_ms": a, "peak_rss_mb": rss,
+            "build_ms": build, "nodes": nodes, "median_plan_ms": med(q), "astar_ms": a,
+            "build_traced_peak_mb": traced, "build_bytes_per_cell": traced * 2**20 / free.size,
+            "peak_rss_mb": rss,
         }  # fmt: skip
-        print(f"# {name}: build {build:.0f} ms, {planner.index.node_cell.size} nodes, "
-              f"peak memory so far {rss:.0f} MB")  # fmt: skip
+        print(f"# {name}: build {build:.0f} ms, {nodes} nodes; the build allocates at most "
+              f"{traced:.0f} MB ({traced * 2**20 / free.size:.0f} bytes a cell, traced), "
+              f"the process peaks at {rss:.0f} MB so far")  # fmt: skip
         line(f"query {name} (median of 20)", med(q), a, "grid A* (one query)")
-        del planner
+
+
+def traced_build_mb(free: np.ndarray) -> float:
+    """Peak memory numpy and Python allocate while a planner is built (tracemalloc), MB."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        GridPlanner(free)
+        return tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
 
 
 def main() -> int:
