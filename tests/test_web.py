@@ -9,6 +9,11 @@ One home, one browser, two runs of the gateway:
   page's own button calls the nightstand and the page shows TO_BEDSIDE with the path drawn; the
   screenshot shows the robot's marker where the emulator's truth (`GET /truth`, through the
   emulator's own camera) has it; sent home, the page shows TO_BASE.
+Alerts: run 1 has no `[alerts]` (its state says so, and the page shows that document as "not
+configured"); run 2 has `[alerts]` with a short `stuck_s`, and the robot that never moves (no
+robot gateway drives it) is stuck on its way to the bedside: the page's banner shows the alert
+with since when and why, at the top on a phone, and sent home, the banner empties and the history
+says it cleared.
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ from host.gateway.templates import ROOM_TOML
 QUIET = 'name = "quiet"\nseed = 3\nduration_s = 900\n[[person.timeline]]\nat = 0\ndo = "lie"\n'
 TOKEN = "test-token-" + "x7Qp2vLm9sKd"
 APT = "apt-get install -y chromium"
+STUCK_S = 5.0  # [alerts] stuck_s of run 2: its least (the robot is stuck from the call on)
 DESKTOP = (1280, 1100)  # px: the whole page in one screenshot (docs/live-view.png)
 
 
@@ -316,6 +322,24 @@ def picture_rect(browser: Browser) -> dict:
                       "natural: e.naturalWidth}; })()")  # fmt: skip
 
 
+def shot_steady(browser: Browser) -> tuple[np.ndarray, dict]:
+    """A screenshot and the picture's rectangle in it: taken again if the layout moved meanwhile
+    (an alert banner appearing at the top pushes the picture down)."""
+    for _ in range(5):
+        rect = picture_rect(browser)
+        shot = browser.screenshot()
+        if picture_rect(browser) == rect:
+            return shot, rect
+    raise AssertionError("the page's layout kept moving during five screenshots")
+
+
+def banner(browser: Browser) -> dict:
+    return browser.js("(() => { const b = document.getElementById('alerts'); return {state: "
+                      "b.dataset.state, active: b.dataset.active, text: b.innerText, items: "
+                      "b.querySelectorAll('#alerts-active li').length, title: "
+                      "document.title}; })()")  # fmt: skip
+
+
 def path_pixels(shot: np.ndarray, rect: dict) -> int:
     """How many pixels of the picture are the path's green."""
     x0, y0 = int(rect["left"]), int(rect["top"])
@@ -359,6 +383,9 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
             assert http(url + "api/state", headers={"Host": "evil.example"})[0] == 403
             state = sse_until(url + "events", lambda d: d["mission"])  # the first status
             assert state["commands"] is False and state["mission"]["state"] == "AT_BASE"
+            # no [alerts]: the document says so (the page in run 2 is shown this very document)
+            assert state["alerts"] == {"configured": False, "active": [], "history": []}
+            no_alerts_doc = state
             assert not gw.events("request") and not gw.events("request_refused")
             assert gw.stop() == 0
             assert not [e for e in gw.events("mission") if e.get("new") == "TO_BEDSIDE"]
@@ -366,7 +393,8 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
 
             # -- run 2: every interface, a token, commands on -------------------------------------
             cfg.write_text(base_text.replace("[web]\nport = 0\n", "[web]\nport = 0\nbind = "
-                           f'"0.0.0.0"\ntoken = "{TOKEN}"\nallow_commands = true\n'))  # fmt: skip
+                           f'"0.0.0.0"\ntoken = "{TOKEN}"\nallow_commands = true\n') +
+                           f"\n[alerts]\nstuck_s = {STUCK_S}\n")  # fmt: skip
             gw = Gateway(cfg)
             browser.attach()
             url = listening(gw)
@@ -394,6 +422,16 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
             links = browser.js("[...document.querySelectorAll('#links tr')]"
                                ".map(r => r.dataset.device).join(',')")  # fmt: skip
             assert links == "bedsense,camera,xbee_room", links
+            # [alerts] on, none raised: the page says so
+            b = wait_page(browser, "document.getElementById('alerts').dataset.state == 'clear'",
+                          10, "no alerts")  # fmt: skip
+            b = banner(browser)
+            assert b["items"] == 0 and "No alerts" in b["text"], b
+            # run 1's document (no [alerts]) through the page's own render: "not configured"
+            b = browser.js(f"(() => {{ render({json.dumps(no_alerts_doc)}); const b = "
+                           "document.getElementById('alerts'); return [b.dataset.state, "
+                           "b.innerText]; })()")  # fmt: skip
+            assert b[0] == "off" and "Alerts are not configured" in b[1], b
             # a phone: one column, nothing wider than the screen, the picture as wide as it
             browser.viewport(390, 844, mobile=True)
             fits = browser.js(
@@ -421,8 +459,7 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
                       5, "a picture drawn after the path")  # fmt: skip
 
             # the screenshot: the robot's marker where the emulator's truth has it
-            rect = picture_rect(browser)
-            shot = browser.screenshot()
+            shot, rect = shot_steady(browser)
             cv2.imwrite(str(tmp_path / "live-view.png"), shot)
             truth = json.loads(http(home.control.url + "/truth")[1])["robot"]
             camera = Renderer(home.scenario.room, seed=home.scenario.seed)  # the emulator's own
@@ -438,10 +475,59 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
             assert area > 150 and miss < 8.0, (miss, area)
             assert green > 200, green
 
+            # -- the robot never gets anywhere: stuck, at the top of the page ---------------------
+            t_alert = time.monotonic()
+            wait_page(browser, "document.getElementById('alerts').dataset.active == "
+                      "'robot_stuck'", STUCK_S + 25, "the robot_stuck alert")  # fmt: skip
+            t_raised = time.monotonic()
+            b = banner(browser)
+            assert b["state"] == "raised" and b["items"] == 1, b
+            assert "Nightstand stuck" in b["text"] and "TO_BEDSIDE with no progress" in b["text"]
+            assert "since " in b["text"] and b["title"].startswith("⚠ Nightstand stuck"), b
+            raised = gw.events("alert")
+            assert [e["alert"] for e in raised] == ["robot_stuck"], raised
+            doc = json.loads(http(url + "api/state", headers=bearer(TOKEN))[1])["alerts"]
+            streamed = sse_until(url + "events?token=" + TOKEN, lambda d: d["alerts"]["active"])
+            assert streamed["alerts"]["active"][0]["alert"] == "robot_stuck", streamed["alerts"]
+            (active,) = doc["active"]
+            assert active["alert"] == "robot_stuck" and active["reason"] == raised[0]["reason"]
+            # since: when the trip began, not when it was raised
+            assert active["raised"] - active["since"] >= STUCK_S - 0.5, active
+            cv2.imwrite(str(tmp_path / "live-view-alert.png"), browser.screenshot())
+            assert any(d["event"] == "alert" for d in json.loads(http(
+                url + "api/state", headers=bearer(TOKEN))[1])["decisions"])  # fmt: skip
+            # on a phone: the banner is the first thing, red, and fits the screen
+            browser.viewport(390, 844, mobile=True)
+            box = browser.js(
+                "(() => { const li = document.querySelector('#alerts-active li'); "
+                "const r = li.getBoundingClientRect(); return [r.top, r.right, "
+                "innerWidth, getComputedStyle(li).backgroundColor, document."
+                "getElementById('view-card').getBoundingClientRect().top]; })()"
+            )
+            assert box[0] < 120 and box[1] <= box[2] and box[0] < box[4], box
+            assert box[3] == "rgb(229, 72, 77)", box  # --bad
+            cv2.imwrite(str(tmp_path / "live-view-phone-alert.png"), browser.screenshot())
+            browser.viewport(*DESKTOP, mobile=False)
+
             code, body, _ = http(url + "api/home", "POST", bearer(TOKEN))
             assert code == 200 and json.loads(body)["outcome"].startswith("accepted"), body
             wait_page(browser, "document.getElementById('mission-state').textContent == "
                       "'TO_BASE'", 10, "TO_BASE after send-home")  # fmt: skip
+            # a new trip: the alert clears and leaves the banner, its history stays
+            wait_page(browser, "document.getElementById('alerts').dataset.state == 'clear'",
+                      10, "the alert cleared")  # fmt: skip
+            b = banner(browser)
+            assert b["items"] == 0 and "No alerts" in b["text"], b
+            assert not b["title"].startswith("⚠"), b
+            history = browser.js("document.querySelector('#alerts-history ol').textContent")
+            assert "Nightstand stuck cleared" in history and "a new trip: TO_BASE" in history
+            assert "Nightstand stuck raised" in history, history
+            listed = browser.js("document.getElementById('decisions').innerText")
+            assert "alert_cleared: Nightstand stuck" in listed, listed
+            assert "alert: Nightstand stuck" in listed, listed
+            cleared = gw.events("alert_cleared")
+            assert [e["alert"] for e in cleared] == ["robot_stuck"], cleared
+            t_cleared = time.monotonic()
             code, body, _ = http(url + "api/home", "POST", bearer(TOKEN))
             assert code == 409 and "already TO_BASE" in json.loads(body)["outcome"], body
             poses = browser.js("document.getElementById('bed-timeline').dataset.poses")
@@ -450,7 +536,9 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
                 f"bed timeline: {poses}; home and state files {t_config - t_start:.1f} s, "
                 f"run 1 listening {t_listen - t_config:.1f} s later, done {t_run1 - t_start:.1f}"
                 f" s after the start; run 2 listening {t_run2 - t_run1:.1f} s later, done "
-                f"{time.monotonic() - t_run1:.1f} s later"
+                f"{time.monotonic() - t_run1:.1f} s later; the stuck alert shown "
+                f"{t_raised - t_alert:.1f} s after the screenshot, cleared "
+                f"{t_cleared - t_raised:.1f} s after"
             )
             assert gw.stop() == 0
             status = json.loads((tmp_path / "room" / "state" / "status.json").read_text())

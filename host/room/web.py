@@ -3,7 +3,9 @@
 The page (host/room/web_static/) shows the camera image with the obstacle map, roadmap, path and
 robot drawn over it (host/room/web_draw.py), the mission state and why, the bed's pose over the
 last hours, each device's link health and the latest decisions, updated live by server-sent
-events.  Three threads of its own, none on the reactor's loop:
+events.  With `[alerts]` too, the alerts raised now head the page (host/room/alert_tap.py hands
+each one raised or cleared to every tap as a decision) with their recent history.
+Three threads of its own, none on the reactor's loop:
 - the loop calls the tap (`WebTap`), which only keeps references under a lock;
 - the publisher wakes at most `fps` times a second, draws and encodes the picture, builds the
   state document and hands both to the waiting event streams;
@@ -46,6 +48,8 @@ COMMANDS = {"/api/call": "call", "/api/home": "home"}
 LOCAL_NAMES = ("localhost",)
 TOKEN_MIN = 16
 DECISIONS_KEPT = 40
+ALERT_HISTORY_KEPT = 20  # raised and cleared, kept apart: a busy mission pushes decisions out
+ALERT_EVENTS = ("alert", "alert_cleared")  # host/room/alert_tap.py's decisions
 TIMELINE_MAX = 20000  # pose changes kept (a restless night has a few hundred)
 ROADMAP_EVERY_S = 2.0  # the roadmap is drawn from a map at most this old
 KEEPALIVE_S = 10.0  # an idle event stream gets a comment this often (proxies drop silent ones)
@@ -150,6 +154,8 @@ class Live:
         self.path: np.ndarray | None = None
         self.sections: dict[str, dict] = {}
         self.decisions: deque[dict] = deque(maxlen=DECISIONS_KEPT)
+        self.alerts: dict[str, dict] = {}  # raised now, by name
+        self.alert_history: deque[dict] = deque(maxlen=ALERT_HISTORY_KEPT)
         self.timeline: deque[list] = deque(maxlen=TIMELINE_MAX)  # [wall time, label]
         self.timeline_s = timeline_hours * 3600.0
         self.timeline_version = 0  # the page fetches the timeline again when this changes
@@ -241,6 +247,7 @@ class WebTap(RoomTap):
         self.refusals = Quieter(REFUSAL_LOG_EVERY_S)
         self.page = page()
         gs = gateway.settings
+        self.alerts_configured = "alerts" in getattr(gs, "extras", {})
         self.fix_max_age_s = gs.camera.fix_max_age_s
         self.clearance_cells = (
             gs.planning.robot_radius_m + gs.planning.margin_m
@@ -307,6 +314,29 @@ class WebTap(RoomTap):
             self.live.decisions.append(d)
             if log.event == "stop":
                 self.live.path = None
+            elif log.event in ALERT_EVENTS:
+                self._note_alert(log, d["t"])
+
+    def _note_alert(self, log: Any, wall: float) -> None:
+        """Under the lock: the active alerts and their history, in wall time for the page."""
+        f = dict(log.fields)
+        name = str(f.pop("alert", "?"))
+        title = str(f.pop("title", name))
+        alerts = self.live.alerts
+        if log.event == "alert":
+            # for_s: how long the condition had held when raised (stuck: since the last progress)
+            since = wall - float(f.pop("for_s", 0.0) or 0.0)
+            alerts[name] = {"alert": name, "title": title, "reason": log.reason,
+                            "since": round(since, 3), "raised": round(wall, 3),
+                            "fields": f}  # fmt: skip
+            entry = {"t": wall, "alert": name, "title": title, "raised": True,
+                     "reason": log.reason}  # fmt: skip
+        else:
+            was = alerts.pop(name, None)
+            entry = {"t": wall, "alert": name, "title": title, "raised": False,
+                     "reason": log.reason, "lasted_s": f.get("lasted_s"),
+                     "why_raised": was["reason"] if was else None}  # fmt: skip
+        self.live.alert_history.append(entry)
 
     def status(self, sections: dict[str, dict], now: float) -> None:
         live = self.live
@@ -341,6 +371,9 @@ class WebTap(RoomTap):
                 robot, robot_t, person = live.robot, live.robot_t, live.person
                 path, sections, now = live.path, live.sections, live.now
                 decisions = list(live.decisions)
+                alerts = {"configured": self.alerts_configured,
+                          "active": sorted(live.alerts.values(), key=lambda a: a["since"]),
+                          "history": list(live.alert_history)}  # fmt: skip
                 tl_version = live.timeline_version
                 timeline = list(live.timeline) if tl_version != tl_sent else None
             state = sections.get("mission", {}).get("state")
@@ -369,7 +402,7 @@ class WebTap(RoomTap):
                     self.hub.timeline = json.dumps({"entries": timeline}).encode()
                     tl_sent = tl_version
                 doc = self._document(sections, decisions, tl_sent, robot, robot_t, fresh, now,
-                                     path, drawn_seq)  # fmt: skip
+                                     path, drawn_seq, alerts)  # fmt: skip
                 self.hub.publish(json.dumps(doc, default=_jsonable).encode(), jpeg)
                 failed = None
             except Exception as e:  # a drawing bug must not end the view: said once, retried
@@ -381,7 +414,7 @@ class WebTap(RoomTap):
 
     def _document(self, sections: dict, decisions: list, timeline: int, robot: tuple | None,
                   robot_t: float, fresh: bool, now: float, path: np.ndarray | None,
-                  frame_seq: int) -> dict:  # fmt: skip
+                  frame_seq: int, alerts: dict) -> dict:  # fmt: skip
         rb = None
         if robot is not None:
             rb = {"x": round(robot[0], 3), "y": round(robot[1], 3),
@@ -399,6 +432,7 @@ class WebTap(RoomTap):
             "robot": rb,
             "path": None if path is None else np.round(np.asarray(path), 3).tolist(),
             "decisions": decisions,
+            "alerts": alerts,
             "timeline": {"hours": self.s.timeline_hours, "version": timeline},
             "frame": frame_seq,
             "commands": self.s.allow_commands,

@@ -114,9 +114,46 @@ function renderLinks(devices, radio, now) {
 }
 
 function renderDecisions(ds) {
-  const html = ds.slice().reverse().map((d) => '<li class="' + d.level + '"><span class="t">' +
-    clock(d.t) + "</span><b>" + d.event + "</b> " + escapeHtml(d.reason || "") + "</li>").join("");
+  const html = ds.slice().reverse().map((d) => '<li class="' + d.level +
+    (d.event === "alert" || d.event === "alert_cleared" ? " " + d.event : "") + '"><span class="t">' +
+    clock(d.t) + "</span><b>" + d.event + (d.fields && d.fields.title ? ": " +
+    escapeHtml(d.fields.title) : "") + "</b> " + escapeHtml(d.reason || "") + "</li>").join("");
   if ($("decisions").innerHTML !== html) $("decisions").innerHTML = html;
+}
+
+function ago(s) {
+  s = Math.max(0, Math.round(s));
+  return s >= 3600 ? Math.floor(s / 3600) + " h " + Math.round(s % 3600 / 60) + " min" :
+    s >= 120 ? Math.round(s / 60) + " min" : s + " s";
+}
+
+function renderAlerts(al, now) {
+  // the alerts raised now, oldest first, with since when and why; cleared ones leave the list
+  const box = $("alerts");
+  const active = al && al.configured ? al.active : [];
+  box.dataset.state = !al || !al.configured ? "off" : active.length ? "raised" : "clear";
+  box.dataset.active = active.map((a) => a.alert).join(",");
+  const html = active.map((a) => '<li role="alert" data-alert="' + escapeHtml(a.alert) +
+    '"><span class="title">' + escapeHtml(a.title) + '</span><span class="why">' +
+    escapeHtml(a.reason) + '</span><span class="since">since ' + clock(a.since) + " (" +
+    ago(now - a.since) + " ago)</span></li>").join("");
+  if ($("alerts-active").innerHTML !== html) $("alerts-active").innerHTML = html;
+  $("alerts-none").hidden = active.length > 0;
+  text("alerts-none", !al || !al.configured ?
+    "Alerts are not configured here (add [alerts] to the room gateway's config)." :
+    "No alerts.");
+  const history = al && al.history ? al.history : [];
+  $("alerts-history").hidden = history.length === 0;
+  const past = history.slice().reverse().map((h) => '<li class="' +
+    (h.raised ? "raised" : "cleared") + '"><span class="t">' + clock(h.t) + "</span> <b>" +
+    escapeHtml(h.title) + (h.raised ? " raised" : " cleared") + "</b>: " +
+    escapeHtml(h.reason) + (h.raised || h.lasted_s == null ? "" : " (after " +
+    ago(h.lasted_s) + ")") + "</li>").join("");
+  const list = $("alerts-history").querySelector("ol");
+  if (list.innerHTML !== past) list.innerHTML = past;
+  const first = active.length ? "⚠ " + active[0].title + (active.length > 1 ? " +" +
+    (active.length - 1) : "") + " · " : "";
+  if (document.title !== first + "Nightstand: the room") document.title = first + "Nightstand: the room";
 }
 
 function escapeHtml(s) {
@@ -130,6 +167,7 @@ function render(s) {
   renderBed(s.bed || {}, s.timeline, s.now);
   renderLinks(s.devices || {}, s.radio, s.now);
   renderDecisions(s.decisions || []);
+  renderAlerts(s.alerts, s.now);
   const r = s.robot;
   text("robot", r ? "robot at (" + r.x.toFixed(2) + ", " + r.y.toFixed(2) + ") m, " +
        r.theta_deg.toFixed(0) + "°, " + (r.fresh ? "seen " + r.age_s.toFixed(1) + " s ago" :
