@@ -17,12 +17,13 @@ Run: `python -m bench.pose`.
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
 import numpy as np
 
-from host.pose import MISSION_CLASS, POSES, evaluate, table
+from host.pose import MISSION_CLASS, POSES, evaluate, scoring, table
 from host.pose import features as F
 from host.pose import model as M
 from host.pose import pressure_map as PM
@@ -31,10 +32,13 @@ from host.pose.calibration import Calibration
 from host.pose.dataset import SubjectData
 from host.pose.onset import OnsetDetector
 from host.pose.tracker import BedTracker
+from sim_devices.bed.night import Night, generate_night
 from sim_devices.bed.recordings import generate
 
 REPS = 5
-PMD = Path(__file__).resolve().parents[1] / "tests" / "data" / "pmd-exp2"
+ROOT = Path(__file__).resolve().parents[1]
+PMD = ROOT / "tests" / "data" / "pmd-exp2"
+RESULTS = ROOT / "out" / "bench.json"
 
 
 def best(fn, reps: int = REPS) -> float:
@@ -60,7 +64,8 @@ def five_pose(r: dict) -> float:
     return float(np.mean([m[i, i] / m[i].sum() for i in (r["classes"].index(c) for c in POSES)]))
 
 
-def scores() -> None:
+def scores() -> dict:
+    out: dict = {}
     spec = table.TableSpec(window_s=2.0, hop_s=1.0, exclude=("transition",))
     tab = table.build(subjects(generate(8, seed=2024)), spec)
     print("pose LOSO balanced accuracy (naive baseline: Gaussian NB on CoP mean + spread)")
@@ -75,6 +80,10 @@ def scores() -> None:
             f"  8 emulated people, five poses,      {kind:<5} {five_pose(r):.4f}"
             f"   naive {five_pose({**r, 'confusion': r['naive']['confusion']}):.4f}"
         )
+        out[f"emulated8_mission_{kind}"] = g["balanced_accuracy"]
+        out[f"emulated8_five_{kind}"] = five_pose(r)
+        out["emulated8_mission_naive"] = g["naive"]["balanced_accuracy"]
+        out["emulated8_five_naive"] = five_pose({**r, "confusion": r["naive"]["confusion"]})
     maps = [m for m in PM.load_pmd(PMD) if m.subject != "S8"]  # S8 copies S4
     for task, label_of in (("supine/left/right", PM.lying_side), ("flat/raised", PM.head_raised)):
         labels = {m.code: label_of(m.code) for m in maps if label_of(m.code)}
@@ -85,10 +94,199 @@ def scores() -> None:
             f"  PMD exp. ii, 7 people, {task:<18} bayes {r['balanced_accuracy']:.4f}"
             f"   naive {r['naive']['balanced_accuracy']:.4f}"
         )
+        key = "pmd_side" if label_of is PM.lying_side else "pmd_raised"
+        out[f"{key}_bayes"] = r["balanced_accuracy"]
+        out[f"{key}_naive"] = r["naive"]["balanced_accuracy"]
+    out["pmd_side_ceiling"] = PM.side_ceiling(maps)
+    fam = pmd_side_families(maps)
+    out["pmd_side_families"] = fam
+    print(
+        "  PMD supine/left/right, other classifiers on the CoP of each map against B1 (u, v, "
+        "du, dv; LOSO by person, B1 not scored): "
+        + ", ".join(f"{k} {v:.3f}" for k, v in fam.items())
+    )
+    print(
+        f"  PMD supine/left/right ceiling: lateral CoP from each session's own supine median, "
+        f"thresholds fit on the scored maps (a cheat, an upper bound) {out['pmd_side_ceiling']:.4f}"
+    )
+    return out
+
+
+def pmd_side_families(maps: list) -> dict[str, float]:
+    """Is it the classifier?  Six families (scikit-learn, classes weighted equally) on what the
+    four corner loads give of each static map: its CoP, and its CoP against the session's B1."""
+    from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
+    from sklearn.ensemble import RandomForestClassifier
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.metrics import balanced_accuracy_score
+    from sklearn.naive_bayes import GaussianNB as SkNB
+    from sklearn.neighbors import KNeighborsClassifier
+    from sklearn.svm import SVC
+
+    b1 = {(m.subject, m.mat): F.Baseline.from_loads(m.loads) for m in maps if m.code == "B1"}
+    rows = [m for m in maps if PM.lying_side(m.code) and m.code != "B1"]
+    y = np.array([PM.lying_side(m.code) for m in rows])
+    person = np.array([m.subject for m in rows])
+    X = []
+    for m in rows:
+        _, u, v = F.cop(m.loads)
+        b = b1[(m.subject, m.mat)]
+        X.append((u, v, u - b.u, v - b.v))
+    X = np.array(X, float)
+    third = [1 / 3] * 3
+    families = {
+        "naive Bayes": lambda: SkNB(priors=third),
+        "LDA": lambda: LinearDiscriminantAnalysis(priors=third),
+        "logistic": lambda: LogisticRegression(class_weight="balanced", C=10.0),
+        "SVM (RBF)": lambda: SVC(class_weight="balanced"),
+        "15-NN": lambda: KNeighborsClassifier(15),
+        "random forest": lambda: RandomForestClassifier(
+            200, min_samples_leaf=5, class_weight="balanced", random_state=0
+        ),
+    }
+    out = {}
+    for name, make in families.items():
+        pred = np.empty(len(y), dtype=object)
+        for p in sorted(set(person.tolist())):
+            test = person == p
+            pred[test] = make().fit(X[~test], y[~test]).predict(X[test])
+        out[name] = float(balanced_accuracy_score(y, pred.astype(str)))
+    return out
+
+
+SETTLE_S = 5.0  # after a lie-down, the tracker arms the onset detector only once settled
+AFTER_S = 5.0  # a detection up to this long after a sit-up's end still counts as finding it
+REFRACTORY_S = 10.0  # the tracker's onset refractory: closer samples are one false onset
+
+
+def onset_features(night: Night) -> tuple[list, np.ndarray, np.ndarray, list]:
+    """The onset detector's own features (footward shift, its growth, |sideways|) on a night.
+
+    Returns per sit-up (time since its onset, features) over the movement; the features of every
+    sample where a detection would be false (lying settled, outside every sit-up) and which
+    false onset each would be (samples closer than the refractory are one); and per sit-up (true
+    side, sideways shift 1 s after its onset)."""
+    r = night.recording
+    o = OnsetDetector(r.fs).feed(r.t, calibrated_kg(r))
+    X = np.c_[o.footward, o.growth, np.abs(o.sideways)]
+    lays = sorted(e.t for e in night.truth if e.name == "lay_down")
+    armed = r.t > (lays[0] + SETTLE_S if lays else np.inf)
+    inside = np.zeros(len(r.t), bool)
+    pos, sides = [], []
+    for e in night.truth:
+        if e.name != "sat_up":
+            continue
+        back = [t for t in lays if t > e.t]
+        armed &= ~((r.t >= e.onset) & (r.t < (back[0] + SETTLE_S if back else np.inf)))
+        k = (r.t >= e.onset) & (r.t <= e.t + AFTER_S)
+        inside |= k
+        pos.append((r.t[k] - e.onset, X[k]))
+        sides.append((e.side, float(o.sideways[np.searchsorted(r.t, e.onset + 1.0)])))
+    neg = armed & ~inside & (X[:, 0] > 0)  # the detector only ever fires footward
+    t = r.t[neg]
+    episode = np.cumsum(np.r_[True, np.diff(t) > REFRACTORY_S])
+    return pos, X[neg], episode, sides
+
+
+def onset_bound(seeds: tuple[int, ...], hours: float = 8.0, per_night: int = 1) -> dict:
+    """How soon after its onset any detector monotone in the onset detector's features could see
+    each sit-up with at most `per_night` false onsets a night (`scoring.earliest_separable`)."""
+    pos, neg, eps, sides = [], [], [], []
+    for seed in seeds:
+        p, n, e, s = onset_features(generate_night(seed, hours=hours))
+        pos += p
+        neg.append(n)
+        eps.append(e + 10**6 * seed)
+        sides += s
+    allowed = per_night * len(seeds)
+    lat = scoring.earliest_separable(
+        pos, np.concatenate(neg), (True, True, False), np.concatenate(eps), allowed
+    )
+    right = [(sw > 0) == (side == "right") for side, sw in sides]
+    return {
+        "n": len(lat),
+        "allowed_false": allowed,
+        "median_s": float(np.median(lat)),
+        "p95_s": float(np.percentile(lat, 95)),
+        "side_right_at_1s": float(np.mean(right)),
+    }
+
+
+def onsets_on_night(seed: int = 0) -> dict:
+    """The tracker (shipped windowing, a model trained on other people) on one 8 h night:
+    `sitting_up_started` from each movement's onset, and `sat_up` from its end."""
+    night = generate_night(seed, hours=8.0)
+    r = night.recording
+    kg = calibrated_kg(r)
+    spec = table.TableSpec(window_s=1.0, hop_s=0.5, exclude=("transition",))
+    mdl = M.fit(table.build(subjects(generate(8, seed=11)), spec), spec, "bayes")
+    tr = BedTracker(mdl, r.fs)
+    b = round(10.0 * r.fs)
+    events = [e for i in range(0, len(r.t), b) for e in tr.feed(r.t[i : i + b], kg[i : i + b])]
+    ups = [e for e in night.truth if e.name == "sat_up"]
+    t, t0 = np.array([e.t for e in ups]), np.array([e.onset for e in ups])
+    found = [e for e in events if e.name == "sitting_up_started"]
+    s = scoring.match([e.t for e in found], t, t0, from_onset=True)
+    right = [found[j].side == u.side for j, u in zip(s.matched, ups, strict=True) if j >= 0]
+    sat = scoring.match([e.t for e in events if e.name == "sat_up"], t, t0)
+    return {
+        "n": s.n_true,
+        "missed": s.missed,
+        "false": s.false_alarms,
+        "median_s": s.median,
+        "p95_s": s.p95,
+        "side_right": float(np.mean(right)) if right else float("nan"),
+        "sat_up_median_s": sat.median,
+        "sat_up_p95_s": sat.p95,
+        "sat_up_false": sat.false_alarms,
+    }
+
+
+def events_section() -> dict:
+    got = onsets_on_night(0)
+    bound = onset_bound((0,))
+    print("sit-up onset on generated night 0 (8 h, restless; a model trained on other people)")
+    print(
+        f"  sitting_up_started: {got['n'] - got['missed']} of {got['n']} seen, {got['false']} "
+        f"false, from the onset median {got['median_s']:.2f} s p95 {got['p95_s']:.2f} s, side "
+        f"right {got['side_right']:.3f}"
+    )
+    print(
+        f"  bound for any detector monotone in footward shift, its growth and |sideways| with "
+        f"at most {bound['allowed_false']} false onset that night: median "
+        f"{bound['median_s']:.2f} s p95 {bound['p95_s']:.2f} s"
+    )
+    print(
+        f"  sideways shift 1 s after the onset points to the side sat up on in "
+        f"{bound['side_right_at_1s']:.3f} of sit-ups"
+    )
+    print(
+        f"  sat_up: from the end median {got['sat_up_median_s']:.2f} s p95 "
+        f"{got['sat_up_p95_s']:.2f} s, {got['sat_up_false']} false"
+    )
+    return {"night0": got, "bound_night0": bound}
+
+
+def save(figures: dict, path: Path = RESULTS) -> None:
+    """This section's figures under "pose" in the bench's JSON, beside other sections' figures."""
+    try:
+        allf = json.loads(path.read_text())
+    except (OSError, ValueError):
+        allf = {}
+    allf["pose"] = figures
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(allf, indent=1, sort_keys=True) + "\n")
 
 
 def main() -> None:
-    scores()
+    figures = {"scores": scores(), "events": events_section()}
+    figures["speed"] = speeds()
+    save(figures)
+    print(f"  (figures written to {RESULTS.relative_to(RESULTS.parents[1])} under 'pose')")
+
+
+def speeds() -> dict:
+    out: dict = {}
     recs = generate(8, seed=5)
     spec = table.TableSpec(window_s=1.0, hop_s=0.5, exclude=("transition",))
     tab = table.build(subjects(recs), spec)
@@ -115,6 +313,7 @@ def main() -> None:
     print(f"  baseline numpy mean over each window  {n / t_mean:12.0f} windows/s")
     print(f"  baseline naive CoP features + NB      {n / t_naive:12.0f} windows/s")
     print(f"  features ({fset})              {n / t_feat:12.0f} windows/s")
+    out["windows_per_s"] = {"numpy_mean": n / t_mean, "naive": n / t_naive, "features": n / t_feat}
     for k, mdl in models.items():
         t = best(lambda mdl=mdl: mdl.predict_proba(F.compute(windows, r.fs, base, fset)))
         t_clf = best(lambda mdl=mdl: mdl.predict_proba(X))
@@ -123,6 +322,7 @@ def main() -> None:
             f"  ({t_mean / t:.3f} x numpy mean, {t_naive / t:.2f} x naive; "
             f"classifier alone {n / t_clf:.0f}/s)"
         )
+        out["windows_per_s"][f"features_{k}"] = n / t
 
     # Online: one sample at a time, as the board delivers them.
     m = min(len(kg), 3000)
@@ -164,6 +364,8 @@ def main() -> None:
         f"  sit-up onset detector alone           {t_o / m * 1e6:10.1f} us/sample"
         f"  ({t_o / t_b:.1f} x ring buffer)"
     )
+    us = {"ring_buffer": t_b / m * 1e6, "naive_live": t_nl / m * 1e6, "onset": t_o / m * 1e6}
+    out["us_per_sample"] = us
     for k, mdl in models.items():
         t_k = best(lambda mdl=mdl: tracker_stream(mdl), 3)
         print(
@@ -171,6 +373,8 @@ def main() -> None:
             f"  ({t_k / t_b:.1f} x ring buffer, {t_k / t_nl:.1f} x naive live; "
             f"budget at 80 Hz: 12500 us)"
         )
+        us[f"tracker_{k}"] = t_k / m * 1e6
+    return out
 
 
 if __name__ == "__main__":

@@ -177,6 +177,34 @@ def test_pmd_which_side():
     assert abs(r["balanced_accuracy"] - r["naive"]["balanced_accuracy"]) < 0.05
 
 
+def test_pmd_which_side_ceiling_is_below_the_bar():
+    """Why 0.85 cannot be reached on this data: even cheating (each session measured from its
+    own supine median, which needs the labels being scored; the two thresholds chosen on the
+    scored maps themselves), the lateral CoP of the four corner loads tells supine / left /
+    right at 0.827.  Measured 0.827; the honest LOSO above scores 0.730, naive 0.751."""
+    ceiling = PM.side_ceiling(pmd_maps())
+    print(f"PMD supine/left/right ceiling (oracle reference, thresholds fit on the test): "
+          f"{ceiling:.3f}")  # fmt: skip
+    assert 0.78 <= ceiling < 0.85
+    # The bound is not loose: a cheat that sees the labels does reach it on the data it saw,
+    # and it holds more than the honest classifier and the naive baseline get.
+    r = pmd_task(PM.lying_side)
+    assert ceiling > r["balanced_accuracy"] and ceiling > r["naive"]["balanced_accuracy"]
+
+
+def test_side_ceiling_is_perfect_on_separable_maps():
+    """The ceiling is a real bound, not a constant: maps that are apart across the bed score 1."""
+    maps = []
+    for subject, shift in (("S1", 0.0), ("S2", 0.15)):  # people lie at different spots
+        for code, u in (("B2", 0.0), ("B3", 0.01), ("C1", -0.2), ("D1", 0.2)):
+            loads = 25.0 * (1.0 + PM.X_SIGN * 2 * (u + shift))
+            maps.append(PM.MapLoads(subject, "Air", code, loads))
+    assert PM.side_ceiling(maps) == 1.0
+    swapped = [PM.MapLoads(m.subject, m.mat, {"C1": "D1", "D1": "C1"}.get(m.code, m.code),
+                           m.loads) for m in maps]  # fmt: skip
+    assert PM.side_ceiling(swapped) < 1.0
+
+
 def test_pmd_head_raised():
     """flat / raised (head of the bed at 30 deg or more).  Measured 0.827 against the naive
     baseline's 0.754 (+0.07); with the CoP features alone (what load cells would see alike)

@@ -106,14 +106,15 @@ def onsets(night, events):
 def test_sitting_up_started_on_an_eight_hour_night():
     """One night in the default run (the 48 h sweep is slow).  Measured on this night: all 8
     seen, no false onset, 1.2 s median and 2.9 s p95 after the movement began (the bar of 1.0 s
-    and 1.5 s is not met: see README), side right in 7 of 8."""
+    and 1.5 s is not met: see README), side right in 8 of 8 (7 of 8 before the lean was taken
+    net of the way back to the midline)."""
     night, events = night_and_events(0)
     s, right, found = onsets(night, events)
     print("sitting_up_started from onset:", np.round(s.latencies, 2), "side right:", right)
     assert s.missed == 0, "every sit-up seen"
     assert s.false_alarms <= 1
     assert s.median <= 1.3 and s.p95 <= 4.0
-    assert right.mean() >= 0.85
+    assert right.all()  # 7 of 8 without the midline correction (tracker._lean)
     assert all(e.side in ("left", "right") and 0 < e.confidence <= 1 for e in found)
     # Never after the sat_up that ends it (with it at the latest, when the start was missed).
     t, onset = truth(night, "sat_up")
@@ -137,7 +138,8 @@ def test_an_onset_that_was_no_sit_up_is_cancelled():
 def test_sitting_up_started_on_forty_eight_hours_of_nights():
     """Six nights of 8 h (48 h, restless, with turn-overs).  Measured: 48 sit-ups, none missed,
     6 false onsets (4 of them the classifier's own false sat_ups), median 1.2 s and p95 3.4 s
-    from the onset, side right in 43 of 48 (0.90)."""
+    from the onset, side right in 47 of 48 (0.979; 43 of 48 before the lean was taken net of the
+    way back to the midline; the bar of 0.98 needs 48)."""
     lat, right, missed, false, n = [], [], 0, 0, 0
     for seed in range(6):
         night, events = night_and_events(seed)
@@ -155,4 +157,50 @@ def test_sitting_up_started_on_forty_eight_hours_of_nights():
     )
     assert missed == 0 and false <= 8
     assert np.median(lat) <= 1.3 and np.percentile(lat, 95) <= 4.0
-    assert np.mean(right) >= 0.85
+    assert np.sum(right) >= 47, right
+
+
+def test_earliest_separable_bounds_every_threshold():
+    """The bound behind the README's "no detector on these features can": a sit-up whose
+    footward shift grows past every false sample's is separable from then on; one that a false
+    sample always covers never is, unless that many false onsets are allowed."""
+    tau = np.arange(5) * 0.5
+    rising = np.c_[np.linspace(0.0, 0.2, 5), np.full(5, 0.1)]  # footward, |sideways|
+    hidden = np.c_[np.full(5, 0.05), np.full(5, 0.3)]  # small and very sideways
+    neg = np.array([[0.06, 0.25], [0.12, 0.1]])  # a turn-over's samples
+    got = scoring.earliest_separable([(tau, rising), (tau, hidden)], neg, (True, False))
+    assert got[0] == 1.5 and got[1] == np.inf
+    # With one false onset allowed (both samples one episode), the second is seen at once.
+    got = scoring.earliest_separable(
+        [(tau, rising), (tau, hidden)], neg, (True, False), np.array([0, 0]), allowed=1
+    )
+    assert got[0] == 0.0 and got[1] == 0.0
+    # Brute force over thresholds on the same data agrees: no rule "footward > a and
+    # |sideways| < b" fires on `rising` before 1.5 s without firing on a negative.
+    first = np.inf
+    for a in np.linspace(-0.01, 0.25, 53):
+        for b in np.linspace(0.0, 0.4, 41):
+            if np.any((neg[:, 0] > a) & (neg[:, 1] < b)):
+                continue
+            hit = np.nonzero((rising[:, 0] > a) & (rising[:, 1] < b))[0]
+            if len(hit):
+                first = min(first, tau[hit[0]])
+    assert first == 1.5
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1800)  # six 8 h nights through the onset detector
+def test_no_detector_on_the_onset_features_meets_the_latency_bar():
+    """Why the bar of 1.0 s median and 1.5 s p95 from the onset is not met: on the same 48 h,
+    no detector monotone in the onset detector's features (footward shift, its growth,
+    |sideways|) can see every sit-up by 1.5 s at p95 with at most 1 false onset per 8 h, however
+    its thresholds are set (`scoring.earliest_separable`).  Measured: median 0.95 s, p95 1.70 s,
+    and one sit-up (to the edge, mostly sideways) never separable at all; with none allowed
+    1.10 s and 2.10 s.  The detector's own figures are 1.2 s and 3.4 s."""
+    from bench.pose import onset_bound
+
+    b = onset_bound(tuple(range(6)), per_night=1)
+    print("onset latency bound over 48 h:", b)
+    assert b["n"] == 48 and b["allowed_false"] == 6
+    assert b["p95_s"] > 1.5
+    assert 0.7 <= b["median_s"] <= 1.2

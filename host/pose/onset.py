@@ -31,6 +31,10 @@ class OnsetConfig:
     rate: float = 0.01  # ... and still growing by this much over rate_s
     rate_s: float = 0.3
     lateral_ratio: float = 1.0  # ... and no further sideways than that
+    # The footward shift of a full sit-up (trunk upright over the hips), dv_scaled units: how far
+    # along the movement a shift is (tracker._lean).  Measured on generated nights 20-23, never
+    # on the nights that are scored (0-7).
+    full_footward: float = 0.23
 
 
 @dataclass
@@ -43,6 +47,7 @@ class OnsetSamples:
     footward: np.ndarray
     sideways: np.ndarray
     u_ref: np.ndarray  # the reference's lateral CoP
+    growth: np.ndarray  # how much the footward shift grew over the last rate_s
 
 
 class OnsetDetector:
@@ -71,14 +76,14 @@ class OnsetDetector:
         rows = np.asarray(loads, float).reshape(-1, 4)
         n = len(t)
         cand = np.zeros(n, bool)
-        foot, side, u_ref = np.zeros(n), np.zeros(n), np.zeros(n)
+        foot, side, u_ref, grow = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
         for k in range(n):
             r = self._step(rows[k])
             if r is not None:
-                cand[k], foot[k], side[k], u_ref[k] = r
-        return OnsetSamples(t, cand, foot, side, u_ref)
+                cand[k], foot[k], side[k], u_ref[k], grow[k] = r
+        return OnsetSamples(t, cand, foot, side, u_ref, grow)
 
-    def _step(self, row: np.ndarray) -> tuple[bool, float, float, float] | None:
+    def _step(self, row: np.ndarray) -> tuple[bool, float, float, float, float] | None:
         c = self.cfg
         hl, hr, fl, fr = (float(x) for x in row)
         p = hl + hr + fl + fr
@@ -123,4 +128,4 @@ class OnsetDetector:
         is_onset = (
             footward > c.footward and growth > c.rate and abs(sideways) < c.lateral_ratio * footward
         )
-        return is_onset, footward, sideways, u_ref
+        return is_onset, footward, sideways, u_ref, growth

@@ -123,3 +123,46 @@ def as_subjects(
             SubjectData(name, np.array(t, float), np.array(labels, object), np.array(loads), 0)
         )
     return out
+
+
+def side_ceiling(maps: list[MapLoads], steps: int = 161) -> float:
+    """An upper bound on supine / left / right from the lateral CoP of four corner loads.
+
+    Deliberately dishonest, to bound every honest method from above: each session's lateral CoP
+    is measured from that session's own supine median (which needs the labels being scored), and
+    the two thresholds (right below one, left above the other, supine between) are chosen on the
+    scored maps themselves.  Balanced accuracy over the lying codes; a classifier that sees only
+    the four corner loads of a static hold has the lateral CoP, the along-bed CoP and the total
+    to go on, and the along-bed CoP does not tell the side.
+    """
+    sessions: dict[str, list[tuple[str, float]]] = {}
+    for m in maps:
+        side = lying_side(m.code)
+        if side is not None:
+            total = m.loads.sum()
+            u = (m.loads[1] + m.loads[3] - m.loads[0] - m.loads[2]) / (2 * total)
+            sessions.setdefault(f"{m.subject}-{m.mat}", []).append((side, float(u)))
+    ys, xs = [], []
+    for rows in sessions.values():
+        supine = [u for s, u in rows if s == "supine"]
+        if not supine:
+            continue
+        ref = float(np.median(supine))
+        ys += [s for s, _ in rows]
+        xs += [u - ref for _, u in rows]
+    y, x = np.array(ys, dtype=object), np.array(xs)
+    if not len(y):
+        raise DataError("no lying maps with a supine reference in the session")
+    # Recall of each class for every pair of cuts a <= b, from each class's sorted values.
+    cuts = np.quantile(x, np.linspace(0.0, 1.0, steps))
+    per = {c: np.sort(x[y == c]) for c in ("right", "supine", "left")}  # the order along u
+    n_of = {c: max(len(v), 1) for c, v in per.items()}
+    below = {c: np.searchsorted(v, cuts, side="left") / n_of[c] for c, v in per.items()}
+    above = {c: 1.0 - np.searchsorted(v, cuts, side="right") / n_of[c] for c, v in per.items()}
+    right = below["right"][:, None]  # a: rows
+    left = above["left"][None, :]  # b: columns
+    supine = 1.0 - below["supine"][:, None] - above["supine"][None, :]
+    n = sum(1 for v in per.values() if len(v))
+    bal = (right * (len(per["right"]) > 0) + supine + left * (len(per["left"]) > 0)) / n
+    ok = np.triu(np.ones((steps, steps), bool))  # a <= b
+    return float(bal[ok].max())

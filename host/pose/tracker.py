@@ -13,6 +13,7 @@ pose is confidently lying and still the baseline follows slowly (a turn-over mov
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -93,6 +94,10 @@ class BedTracker:
         self._onset_side = "right"
         self._last_onset = -1e18
         self._u_now = 0.0
+        # Where the person lies on their back (lateral CoP): a sit-up ends near it, so the way
+        # back to it from a side-lying start is not the side they sit up on (see _lean).
+        self.midline_u: float | None = baseline.u if baseline is not None else None
+        self._midline_due: float | None = None
 
     # ---- input ---------------------------------------------------------------------------
 
@@ -146,6 +151,7 @@ class BedTracker:
                     if t - self._still_since >= cfg.settle_s:
                         self.baseline = F.Baseline.from_loads(windows[i])
                         self.baseline_assumed = True
+                        self.midline_u = self.baseline.u
                         # The rest of this block was featurised without a baseline: redo it.
                         return events + self._hops(t_end[i + 1 :], windows[i + 1 :])
                 else:
@@ -180,8 +186,23 @@ class BedTracker:
                 conf = float(min(1.0, o.footward[k] / (2 * cfg.onset.footward)))
                 # Which way the person leans as they start: the end of a sit-up from lying on
                 # one side can be anywhere, the start of it points the way.
-                self._onset_side = "right" if o.sideways[k] > 0 else "left"
+                lean = self._lean(float(o.footward[k]), float(o.sideways[k]), float(o.u_ref[k]))
+                self._onset_side = "right" if lean > 0 else "left"
                 events.append(BedEvent("sitting_up_started", t, conf, self.pose, self._onset_side))
+
+    def _lean(self, footward: float, sideways: float, u_ref: float) -> float:
+        """The sideways lean of a starting sit-up (+ towards the sleeper's right).
+
+        From lying on one side the hips and bent legs go back towards the midline as the trunk
+        rises, and early on that return can outweigh the lean the person sits up with.  The
+        return so far is the share of the movement done times the way back to the midline; the
+        share comes from the footward shift, which grows with 1 - cos of the trunk's angle and
+        reaches `full_footward` sitting upright."""
+        if self.midline_u is None:
+            return sideways
+        c = self.cfg.onset
+        done = math.acos(1.0 - min(max(footward / c.full_footward, 0.0), 1.0)) / (math.pi / 2)
+        return sideways - done * (self.midline_u - u_ref)
 
     def _occupancy(self, t: float, total: float, events: list[BedEvent]) -> None:
         cfg = self.cfg
@@ -252,7 +273,8 @@ class BedTracker:
         if p_up >= cfg.upright_on and self.posture != "up":
             if self.posture == "down" and self._settled:
                 if self._onset_t is None:  # not seen starting: say so now, with the sit-up
-                    self._onset_side = "right" if self._u_now > self.baseline.u else "left"
+                    mid = self.midline_u if self.midline_u is not None else self.baseline.u
+                    self._onset_side = "right" if self._u_now > mid else "left"
                     events.append(BedEvent("sitting_up_started", t, p_up, pose, self._onset_side))
                     self._last_onset = t
                 events.append(BedEvent("sat_up", t, p_up, pose, self._onset_side))
@@ -270,6 +292,7 @@ class BedTracker:
                 events.append(BedEvent("lay_down", t, p_down, pose))
             self.posture = "down"
             self._down_since = t
+            self._midline_due = t + cfg.settle_s  # people lie back down on their back
         if pose != self.pose and post[k] >= 0.6:
             if pose == "lying":
                 events.append(BedEvent("lying", t, float(post[k]), pose))
@@ -280,6 +303,14 @@ class BedTracker:
             if pose != "sitting":
                 self._exit_warned = False
             self.pose = pose
+        if (
+            self._midline_due is not None
+            and t >= self._midline_due
+            and pose == "lying"
+            and energy < cfg.still_energy
+        ):
+            self.midline_u = float(F.cop(window.mean(axis=0))[1])
+            self._midline_due = None
         if pose == "lying" and post[k] > 0.9 and energy < cfg.still_energy:
             b = F.Baseline.from_loads(window)
             a_ = (self.hop_n / self.fs) / cfg.baseline_tau_s
