@@ -112,6 +112,36 @@ def scores() -> dict:
     return out
 
 
+DRAW_SPEC = table.TableSpec(window_s=2.0, hop_s=1.0, exclude=("transition",))
+DRAWS = tuple(range(10))  # fixed before measuring; tests/test_pose_accuracy.py holds them
+
+
+def draws(seeds, n: int = 8, kinds=("bayes", "fuzzy")) -> dict[str, np.ndarray]:
+    """Per independent draw of n people: mission-class and five-pose LOSO balanced accuracy per
+    classifier, and the naive baseline's mission-class score on the same windows."""
+    out: dict[str, list[float]] = {}
+    for seed in seeds:
+        tab = table.build(subjects(generate(n, seed=seed)), DRAW_SPEC)
+        for k in kinds:
+            r = evaluate.loso(tab, DRAW_SPEC, k)
+            g = evaluate.regrouped(r, tab.y, MISSION_CLASS)
+            out.setdefault(f"{k} mission", []).append(g["balanced_accuracy"])
+            out.setdefault(f"{k} five poses", []).append(five_pose(r))
+            if k == kinds[0]:
+                out.setdefault("naive mission", []).append(g["naive"]["balanced_accuracy"])
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def draws_section() -> dict:
+    got = draws(DRAWS)
+    print(f"pose LOSO over draws {DRAWS[0]}-{DRAWS[-1]} of 8 emulated people (balanced accuracy)")
+    out = {}
+    for k, v in got.items():
+        print(f"  {k:<17} median {np.median(v):.4f}  worst {v.min():.4f}")
+        out[k] = {"median": float(np.median(v)), "worst": float(v.min())}
+    return out
+
+
 def pmd_side_families(maps: list) -> dict[str, float]:
     """Is it the classifier?  Six families (scikit-learn, classes weighted equally) on what the
     four corner loads give of each static map: its CoP, and its CoP against the session's B1."""
@@ -156,6 +186,7 @@ def pmd_side_families(maps: list) -> dict[str, float]:
 
 SETTLE_S = 5.0  # after a lie-down, the tracker arms the onset detector only once settled
 AFTER_S = 5.0  # a detection up to this long after a sit-up's end still counts as finding it
+BOUND_NIGHTS = tuple(range(6))  # the 48 h of tests/test_pose_events.py's sweeps
 REFRACTORY_S = 10.0  # the tracker's onset refractory: closer samples are one false onset
 
 
@@ -244,7 +275,7 @@ def onsets_on_night(seed: int = 0) -> dict:
 
 def events_section() -> dict:
     got = onsets_on_night(0)
-    bound = onset_bound((0,))
+    bound = onset_bound(BOUND_NIGHTS)
     print("sit-up onset on generated night 0 (8 h, restless; a model trained on other people)")
     print(
         f"  sitting_up_started: {got['n'] - got['missed']} of {got['n']} seen, {got['false']} "
@@ -252,19 +283,20 @@ def events_section() -> dict:
         f"right {got['side_right']:.3f}"
     )
     print(
-        f"  bound for any detector monotone in footward shift, its growth and |sideways| with "
-        f"at most {bound['allowed_false']} false onset that night: median "
+        f"  bound over nights {BOUND_NIGHTS[0]}-{BOUND_NIGHTS[-1]} ({bound['n']} sit-ups, "
+        f"{8 * len(BOUND_NIGHTS)} h) for any detector monotone in footward shift, its growth and "
+        f"|sideways| with at most {bound['allowed_false']} false onsets (1 per 8 h): median "
         f"{bound['median_s']:.2f} s p95 {bound['p95_s']:.2f} s"
     )
     print(
-        f"  sideways shift 1 s after the onset points to the side sat up on in "
-        f"{bound['side_right_at_1s']:.3f} of sit-ups"
+        f"  on those nights the sideways shift 1 s after the onset points to the side sat up on "
+        f"in {bound['side_right_at_1s']:.3f} of sit-ups"
     )
     print(
         f"  sat_up: from the end median {got['sat_up_median_s']:.2f} s p95 "
         f"{got['sat_up_p95_s']:.2f} s, {got['sat_up_false']} false"
     )
-    return {"night0": got, "bound_night0": bound}
+    return {"night0": got, "bound": bound}
 
 
 def save(figures: dict, path: Path = RESULTS) -> None:
@@ -279,7 +311,7 @@ def save(figures: dict, path: Path = RESULTS) -> None:
 
 
 def main() -> None:
-    figures = {"scores": scores(), "events": events_section()}
+    figures = {"scores": scores(), "draws": draws_section(), "events": events_section()}
     figures["speed"] = speeds()
     save(figures)
     print(f"  (figures written to {RESULTS.relative_to(RESULTS.parents[1])} under 'pose')")

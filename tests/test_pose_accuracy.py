@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from test_pose_support import POSES, pmd_root, pose_subjects
 
+from bench.pose import draws
 from host.pose import MISSION_CLASS, evaluate, table
 from host.pose import features as F
 from host.pose import pressure_map as PM
@@ -76,22 +77,6 @@ def test_bayes_loso_sweep_sixteen_people(seed):
 def test_bayes_loso_at_80hz():
     r, tab = run(pose_subjects(8, seed=2024, fs=80.0), "bayes")
     assert mission(r, tab)["balanced_accuracy"] >= 0.985, r["confusion"]
-
-
-def draws(seeds, n: int = 8, kinds=("bayes", "fuzzy")) -> dict[str, np.ndarray]:
-    """Per independent draw of n people: mission-class and five-pose LOSO balanced accuracy per
-    classifier, and the naive baseline's mission-class score on the same windows."""
-    out: dict[str, list[float]] = {}
-    for seed in seeds:
-        tab = table.build(list(pose_subjects(n, seed=seed)), SPEC)
-        for k in kinds:
-            r = evaluate.loso(tab, SPEC, k)
-            g = mission(r, tab)
-            out.setdefault(f"{k} mission", []).append(g["balanced_accuracy"])
-            out.setdefault(f"{k} five poses", []).append(five_pose_balanced(r))
-            if k == kinds[0]:
-                out.setdefault("naive mission", []).append(g["naive"]["balanced_accuracy"])
-    return {k: np.array(v) for k, v in out.items()}
 
 
 def report(got: dict[str, np.ndarray]) -> None:

@@ -9,8 +9,9 @@ units as `features.dv_scaled`: a candidate onset is a footward shift beyond
 while the person has lain settled, and decides what a candidate means.
 
 The trunk's first degrees barely move its weight along the bed (the shift grows with
-1 - cos(angle)), so the footward shift is small early on; see README "Bed sensing" for what this
-costs in latency and false onsets on emulated nights.
+1 - cos(angle)), so the footward shift is small early on; see README "Performance" for what this
+costs in latency and false onsets on emulated nights, and the bound no detector on these
+features can beat (`scoring.earliest_separable`).
 """
 
 from __future__ import annotations
