@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from test_pose_support import POSES, pmd_root, pose_subjects
 
+from bench.pose import draws
 from host.pose import MISSION_CLASS, evaluate, table
 from host.pose import features as F
 from host.pose import pressure_map as PM
@@ -76,22 +77,6 @@ def test_bayes_loso_sweep_sixteen_people(seed):
 def test_bayes_loso_at_80hz():
     r, tab = run(pose_subjects(8, seed=2024, fs=80.0), "bayes")
     assert mission(r, tab)["balanced_accuracy"] >= 0.985, r["confusion"]
-
-
-def draws(seeds, n: int = 8, kinds=("bayes", "fuzzy")) -> dict[str, np.ndarray]:
-    """Per independent draw of n people: mission-class and five-pose LOSO balanced accuracy per
-    classifier, and the naive baseline's mission-class score on the same windows."""
-    out: dict[str, list[float]] = {}
-    for seed in seeds:
-        tab = table.build(list(pose_subjects(n, seed=seed)), SPEC)
-        for k in kinds:
-            r = evaluate.loso(tab, SPEC, k)
-            g = mission(r, tab)
-            out.setdefault(f"{k} mission", []).append(g["balanced_accuracy"])
-            out.setdefault(f"{k} five poses", []).append(five_pose_balanced(r))
-            if k == kinds[0]:
-                out.setdefault("naive mission", []).append(g["naive"]["balanced_accuracy"])
-    return {k: np.array(v) for k, v in out.items()}
 
 
 def report(got: dict[str, np.ndarray]) -> None:
@@ -175,6 +160,34 @@ def test_pmd_which_side():
     assert m[left, right] == 0 and m[right, left] == 0
     assert 0.70 <= r["balanced_accuracy"] <= 0.77
     assert abs(r["balanced_accuracy"] - r["naive"]["balanced_accuracy"]) < 0.05
+
+
+def test_pmd_which_side_ceiling_is_below_the_bar():
+    """Why 0.85 cannot be reached on this data: even cheating (each session measured from its
+    own supine median, which needs the labels being scored; the two thresholds chosen on the
+    scored maps themselves), the lateral CoP of the four corner loads tells supine / left /
+    right at 0.827.  Measured 0.827; the honest LOSO above scores 0.730, naive 0.751."""
+    ceiling = PM.side_ceiling(pmd_maps())
+    print(f"PMD supine/left/right ceiling (oracle reference, thresholds fit on the test): "
+          f"{ceiling:.3f}")  # fmt: skip
+    assert 0.78 <= ceiling < 0.85
+    # The bound is not loose: a cheat that sees the labels does reach it on the data it saw,
+    # and it holds more than the honest classifier and the naive baseline get.
+    r = pmd_task(PM.lying_side)
+    assert ceiling > r["balanced_accuracy"] and ceiling > r["naive"]["balanced_accuracy"]
+
+
+def test_side_ceiling_is_perfect_on_separable_maps():
+    """The ceiling is a real bound, not a constant: maps that are apart across the bed score 1."""
+    maps = []
+    for subject, shift in (("S1", 0.0), ("S2", 0.15)):  # people lie at different spots
+        for code, u in (("B2", 0.0), ("B3", 0.01), ("C1", -0.2), ("D1", 0.2)):
+            loads = 25.0 * (1.0 + PM.X_SIGN * 2 * (u + shift))
+            maps.append(PM.MapLoads(subject, "Air", code, loads))
+    assert PM.side_ceiling(maps) == 1.0
+    swapped = [PM.MapLoads(m.subject, m.mat, {"C1": "D1", "D1": "C1"}.get(m.code, m.code),
+                           m.loads) for m in maps]  # fmt: skip
+    assert PM.side_ceiling(swapped) < 1.0
 
 
 def test_pmd_head_raised():
