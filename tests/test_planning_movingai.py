@@ -12,7 +12,7 @@ from test_planning_support import MAPS, MOVINGAI, path_is_valid, spread
 from host.planning import movingai
 from host.planning.planner import GridPlanner
 
-SAMPLE = 200  # per map in the default run; every problem in the slow run
+SAMPLE = 100  # per map in the default run; every problem in the slow run
 
 
 def check_map(name: str, n: int | None) -> dict[str, float]:

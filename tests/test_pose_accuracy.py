@@ -84,6 +84,15 @@ def report(got: dict[str, np.ndarray]) -> None:
         print(f"{k}: median {np.median(v):.4f}, worst {v.min():.4f}, per draw {np.round(v, 4)}")
 
 
+def test_loso_over_three_draws_of_eight_people():
+    """make test's bounded sample of the ten draws below (seeds 0-2), to the same bars."""
+    got = draws(range(3))
+    assert got["bayes mission"].min() >= 0.985, got["bayes mission"]
+    assert got["fuzzy mission"].min() >= 0.97, got["fuzzy mission"]
+    assert np.all(got["bayes mission"] >= got["naive mission"] + 0.05)
+
+
+@pytest.mark.slow
 def test_loso_over_ten_draws_of_eight_people():
     """Ten independent draws (seeds 0-9, fixed before measuring), Bayes and fuzzy beside it.
 

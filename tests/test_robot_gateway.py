@@ -265,6 +265,7 @@ def test_slow_within_1_m_of_the_person_full_speed_elsewhere(rig):
     assert max(far) >= 0.42
 
 
+@pytest.mark.slow  # make test: tests/test_e2e_faults.py, with both gateways running
 def test_radio_cut_stops_the_base_and_the_trip_resumes(rig):
     home, robot, room = rig
     pid = drive_until_moving(room, 0.3)
@@ -317,6 +318,7 @@ def test_stop_command_stops_the_base(rig):
     assert math.hypot(room.truth()[0] - x0[0], room.truth()[1] - x0[1]) < 0.005
 
 
+@pytest.mark.slow  # make test: tests/test_e2e_faults.py, with both gateways running
 def test_sigterm_mid_drive_stops_the_base_at_once(rig):
     home, robot, room = rig
     drive_until_moving(room, 0.3)
@@ -340,6 +342,7 @@ def test_sigterm_mid_drive_stops_the_base_at_once(rig):
     assert robot.status()["stopped"] == "signal SIGTERM"
 
 
+@pytest.mark.slow  # make test: tests/test_e2e_faults.py, with both gateways running
 def test_sigkill_is_stopped_by_the_base_watchdog(rig):
     home, robot, room = rig
     drive_until_moving(room, 0.3)
@@ -356,6 +359,7 @@ def test_sigkill_is_stopped_by_the_base_watchdog(rig):
     assert tripped <= 2.8
 
 
+@pytest.mark.slow  # make test: tests/test_e2e_faults.py, with both gateways running
 def test_replayed_and_forged_frames_are_ignored_and_counted(rig):
     home, robot, room = rig
     # record what the room sends, then replay it and a forged copy
