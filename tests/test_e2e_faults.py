@@ -11,7 +11,7 @@ Two nights, each carrying several faults that do not hide one another:
   for), and every injected frame that reaches a gateway is refused and counted (a few are lost to
   the corrupted serial line on the way, as a real cable would lose them);
 - a night of cuts and kills, all mid-drive: the radio cut for 3 s, the room gateway killed and
-  restarted, the robot gateway sent SIGTERM and restarted, then SIGKILL and restarted.  Each
+  restarted, the robot gateway sent SIGTERM and restarted, then both SIGKILLed and restarted.  Each
   time the base stops within its bound, and after each restart the old traffic replayed at the
   new process is refused and the mission goes on from where the robot is, to the end.
 """
@@ -318,11 +318,15 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     lockout(night, "robot")
     rests_until_the_rooms_path(night, t_up, "the robot gateway restarted after SIGTERM")
 
-    # ... and SIGKILL mid-drive: nothing of it runs; the base's own watchdog stops it.
+    # ... and SIGKILL mid-drive, of both gateways at once: nothing of either runs; the base's
+    # own watchdog stops it.  Both start again, and the old traffic is replayed at both.
     night.drive_until(0.25, TRIP_S)
+    night.post("/radio", {"capture": True})
+    time.sleep(1.0)
     trips = night.truth()["base"]["watchdog_trips"]
     t0 = time.monotonic()
     night.signal("robot", signal.SIGKILL)
+    night.signal("room", signal.SIGKILL)
     t_dog, _ = night.first_truth(lambda tr: tr["base"]["watchdog_trips"] > trips, WATCHDOG_S + 2,
                                  "the P2OS watchdog")  # fmt: skip
     t_still, _ = night.first_truth(lambda tr: tr["base"]["speed"] < 0.005, 3, "standstill")
@@ -331,11 +335,17 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
         f"(its {WATCHDOG_S:g} s and the last keep-alive), standstill after {t_still - t0:.2f} s"
     )
     assert t_dog - t0 <= WATCHDOG_S + 0.3 + 0.5
+    old = night.captured()
     t_up = time.time()
+    night.start_gateway("room")
     night.start_gateway("robot")
+    night.wait_healthy("room")
     night.wait_healthy("robot")
-    rests_until_the_rooms_path(night, t_up, "the robot gateway restarted after SIGKILL")
+    night.wait(lambda: night.events("room", "started"), 10, "the room's start in its log")
+    replay_old(night, old, "both restarted")
+    rests_until_the_rooms_path(night, t_up, "both gateways restarted after SIGKILL")
     lockout(night, "robot")
+    lockout(night, "room")
     night.wait_mission("AT_BASE", TRIP_S)
     arrived(night, base, "home after the robot's restarts")
     assert night.truth()["collisions"] == 0

@@ -25,6 +25,7 @@ from bench.room_rig import Gateway, RobotRadio, make_config, points_m
 from host.config import loads
 from host.gateway.settings import load_gateway_config, read_room
 from host.gateway.templates import ROOM_TOML
+from host.radio.paths import newer
 
 pytestmark = pytest.mark.timeout(150)
 
@@ -156,6 +157,8 @@ def test_room_gateway_night(tmp_path: Path, capsys) -> None:
             # the robot took nothing from before the restart: its endpoint refused no replay
             # as accepted, and the only path after the restart is the new plan
             assert all(t >= t_kill for t, _ in robot.paths_since(t_kill))
+            # ... and its path ids go on from the last one sent before (paths.json)
+            assert newer(again.path_id, new.path_id), (again.path_id, new.path_id)
 
             # -- SIGTERM: STOP sent to the robot before the process exits
             t_term = time.monotonic()

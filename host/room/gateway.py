@@ -47,7 +47,7 @@ from host.radio.endpoint import (
     RadioMessage,
     TxFailed,
 )
-from host.radio.paths import PathDelivered, PathFailed, PathSender
+from host.radio.paths import PathDelivered, PathFailed, PathSender, next_path_id
 from host.radio.serial_io import RadioSerial
 from host.radio.state_file import StateFile
 from host.reactor import NOW
@@ -82,6 +82,7 @@ SWITCH_INTERVAL_S = 0.001
 REQUEST_TIMEOUT_S = 2.0  # a tap's request not taken by the loop in this time is dropped
 RADIO_STATE = "radio-room.json"
 PEER_FILE = "radio-peer.json"
+PATHS_FILE = "paths.json"  # the last path id sent: a restart numbers on from it
 MISSION_FILE = "mission.json"
 # The robot sends each NIGHTSTAND_EVENT several times (host/robot/app.py NIGHTSTAND_COPIES): the
 # same event again within this long is one of its copies.
@@ -170,7 +171,12 @@ class RoomGateway:
                                 peer="the robot gateway")  # fmt: skip
         self.radio = RadioSerial(s.devices.xbee_room, self.ep, baud=s.radio.baud,
                                  state_file=self.radio_state)  # fmt: skip
-        self.paths = PathSender(self.ep)
+        # Path ids go on from the last one sent before a restart (the robot orders them within a
+        # session, so this is for the logs and the caregiver: one id is one path, all night).
+        last = self.state.read_json(PATHS_FILE) or {}
+        last_id = last.get("last_path_id")
+        first = next_path_id(last_id) if isinstance(last_id, int) and 0 < last_id <= 0xFFFF else 1
+        self.paths = PathSender(self.ep, first_path_id=first)
         self._nightstand_last: tuple[tuple | None, float] = (None, -math.inf)
         self.radio.attach(self.reactor, self._radio_events)
         self.svc.status.device("xbee_room", s.devices.xbee_room, False, "OPENING", "")
@@ -219,6 +225,7 @@ class RoomGateway:
                 elif isinstance(o, SendPath):
                     pts = [(float(x), float(y)) for x, y in o.points]
                     pid = self.paths.send(pts, now, max_speed=o.max_speed, goal_theta=o.goal_theta)
+                    self.svc.write_later(PATHS_FILE, {"last_path_id": pid})
                     self.core.path_sent(pid, now)
                     sent = True
                 elif isinstance(o, PlanGoal):
