@@ -60,12 +60,32 @@ def widest_gap(clearance: np.ndarray, s: int, g: int) -> Bottleneck | None:
     if lo == values.size - 1:  # joined all the way up: start or goal is the narrowest place
         return Bottleneck(s if flat[s] <= flat[g] else g, width)
     # The gap: along a shortest way through {clearance >= width}, the run of cells at exactly
-    # that clearance (every way must squeeze through some), and its middle cell.
+    # that clearance (every 4-connected way must squeeze through some), and its middle cell.
     mask = (clearance >= width).astype(np.uint8)
     _, pred = dijkstra(grid_graph(mask), indices=s, return_predecessors=True, min_only=False)
     way = [g]
     while way[-1] != s:
-        way.append(int(pred[way[-1]]))
-    way = np.array(way[::-1])
-    squeeze = way[flat[way] == width]
+        back = int(pred[way[-1]])
+        if back < 0:  # cannot be: the labelling joined s and g at this width
+            raise RuntimeError(f"cell {way[-1]} has no way back to the start at width {width}")
+        way.append(back)
+    way4 = _straight_steps(np.array(way[::-1]), flat, clearance.shape[1])
+    squeeze = way4[flat[way4] == width]
     return Bottleneck(int(squeeze[squeeze.size // 2]), width)
+
+
+def _straight_steps(way: np.ndarray, flat: np.ndarray, w: int) -> np.ndarray:
+    """The 8-connected `way` as a 4-connected one: each diagonal step goes through the lower of
+    its two side cells (both free: no corner is cut).  A diagonal step can pass between two
+    cells of the gap's clearance without entering either, so only the 4-connected way is sure to
+    hold a cell at exactly the gap's width: it is the robot's reachability (see the docstring)."""
+    a, d = way[:-1], np.diff(way)
+    diagonal = np.abs(d) > 1
+    dy = np.sign(d) * w  # a diagonal step is dy*w + dx with dx, dy in {-1, 1}; |d| >= w - 1 > 1
+    side_x, side_y = a + (d - dy), a + dy
+    side = np.where(flat[side_x] <= flat[side_y], side_x, side_y)
+    out = np.empty(way.size + int(diagonal.sum()), dtype=way.dtype)
+    at = np.arange(way.size) + np.r_[0, np.cumsum(diagonal)]  # where each way cell lands
+    out[at] = way
+    out[at[:-1][diagonal] + 1] = side[diagonal]
+    return out
