@@ -144,8 +144,11 @@ class RoomGateway:
     def _build(self, s: Any, cam: Any, bed_cal: Any, baseline: Any, model: Any) -> None:
         self.bed_shape = bed_shape(s)
         grid = GridSpec(s.camera.floor_width_m, s.camera.floor_depth_m, s.camera.cell_m)
+        # A robot whose marker is lost stays out of the map as long as the core plans from its
+        # last fix.
         self.perception = RoomPerception(cam.calibration, grid, cam.reference, cam.markers,
-                                         keep_out=[_bed_corners(self.bed_shape)])  # fmt: skip
+                                         keep_out=[_bed_corners(self.bed_shape)],
+                                         hold_s=s.camera.fix_max_age_s)  # fmt: skip
         self.planner = make_planner(s)
         self.bed_cal = bed_cal
         self.tracker = BedTracker(model, s.bed.sample_rate_hz, baseline)

@@ -6,6 +6,12 @@ pose.  The robot is taken out of the obstacles by its outline on the floor grid 
 the camera sees them), which needs the calibration's camera model; without one the robot is
 "not seen" (with the reason) and obstacles and the person are found as before.
 
+A frame in which the marker is lost (a hand over the top, a frame the detector misses) still
+takes the robot out of the obstacles at its last outline, for up to `hold_s` and while the
+difference still fills that outline (`Perception.robot_held`): the room goes on planning from
+its last fix for that long, and the robot's own body must never block its way there.  Nothing
+else is taken out: a person standing next to it stays an obstacle.
+
 The reference is maintained (`upkeep.py`): what has changed for good (a chair moved and left,
 both at its new place and the ghost at its old one) is learnt after tens of seconds, never the
 robot, a person or the bed (`guard.py`), and never from night frames.  The mean-shift static map
@@ -53,6 +59,12 @@ BED_REACH = 0.30  # m round the bed: the legs of someone sitting on its edge, a 
 # ~1.3 m above the floor); the zone is grown by what the camera sees of that height beyond it.
 OCCUPANT_HEIGHT = 1.3
 DOCK_SLACK = 0.05  # m round the dock zone: the robot parks within a few cm of its spot
+# s: how long a robot whose marker is lost (a hand over the top, a frame the detector misses) is
+# still taken out of the obstacles where it was last seen, while the difference still fills
+# that outline.  The room plans from its last fix for as long as it is fresh ([camera]
+# fix_max_age_s, which the gateway passes as `hold_s`), so for that long the map it plans on
+# must not have the robot in it.
+HOLD_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -67,6 +79,9 @@ class Perception:
     night: bool
     learning: bool = False  # did this frame teach the maintained background?
     rebuild_error: str | None = None  # the last static map rebuild's failure, until one succeeds
+    # The marker was lost this frame, and the robot's last outline is what was taken out of the
+    # obstacles (it still stands there: the difference fills it; see HOLD_S).
+    robot_held: bool = False
 
 
 class RoomPerception:
@@ -82,12 +97,17 @@ class RoomPerception:
         threaded_rebuild: bool = True,
         keep_out_height: float = OCCUPANT_HEIGHT,
         dock: Sequence[tuple[float, float]] | None = None,
+        hold_s: float = HOLD_S,
     ) -> None:
         """`keep_out`: floor polygons (metres) the background never learns, the bed's footprint
         above all, grown by its parallax up to `keep_out_height` (someone sitting up in it) and
         by BED_REACH; `upkeep`: the maintained background's settings; `dock`: the floor polygon
         the robot's footprint stands in at its home or charger, never learnt either (grown by
-        the robot's parallax up to its top)."""
+        the robot's parallax up to its top); `hold_s`: how long a robot whose marker is lost is
+        still taken out of the obstacles at its last outline (HOLD_S)."""
+        if not hold_s >= 0:
+            raise ValueError(f"hold_s {hold_s} s: how long a lost robot is held cannot be < 0")
+        self.hold_s = hold_s
         self.calib = calib
         self.grid = grid
         self.markers = floor_markers
@@ -104,6 +124,7 @@ class RoomPerception:
             self._dock_floor = zone_cells(grid, [dock])  # what the base itself covers
         self.guard = AbsorbGuard(grid, keep)
         self._robot_seen = False  # a pose since the start or the last set_reference
+        self._last_outline: tuple[float, np.ndarray] | None = None  # (t, outline) last seen
         self.rebuild = StaticRebuild(self._build_static, threaded_rebuild)
         self._upkeep_config = upkeep
         self.upkeep: BackgroundUpkeep | None = None
@@ -116,6 +137,7 @@ class RoomPerception:
         """A new recorded reference: the static map is rebuilt now, and upkeep starts over."""
         self.rebuild.cancel()  # a rebuild of the old picture, running or waiting, is dropped
         self._robot_seen = False
+        self._last_outline = None
         self.guard.reset()
         self.reference = reference
         self.static = self._build_static(reference.small)
@@ -164,6 +186,11 @@ class RoomPerception:
                 zone |= disc.astype(bool)
             changed &= ~zone
             outline = zone
+            self._last_outline = (t, zone)
+        held = outline is None and self._held(fg, t)
+        if held:
+            assert self._last_outline is not None
+            changed &= ~self._last_outline[1]
         # Isolated cells are noise; a real obstacle is many cells wide.
         kernel = np.ones((3, 3), np.uint8)
         dynamic = cv2.morphologyEx(changed.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool)
@@ -175,7 +202,20 @@ class RoomPerception:
             learning = self._learn(small, gain, fg_px, fg, outline, people, moving, t)
         err = self.rebuild.last_error
         return Perception(t, robot, self.static | dynamic, self.static, dynamic, largest(people),
-                          gain, night, learning, None if err is None else str(err))  # fmt: skip
+                          gain, night, learning, None if err is None else str(err),
+                          held)  # fmt: skip
+
+    def _held(self, fg: np.ndarray, t: float) -> bool:
+        """The marker is lost: does the robot still stand where it was last seen (seen at most
+        `hold_s` ago, and the difference still fills that outline, the guard's test)?  Its body
+        would otherwise be an obstacle round the very pose the room still plans from."""
+        if self._last_outline is None:
+            return False
+        seen_t, zone = self._last_outline
+        if not 0.0 <= t - seen_t <= self.hold_s or float(fg[zone].mean()) < HOLD_FILL:
+            self._last_outline = None  # it drove off, was carried out, or has been lost too long
+            return False
+        return True
 
     def robot_accounted(self, fg: np.ndarray) -> bool:
         """Is it known where the robot is (so it can be kept out of what is learnt)?  Seen since
