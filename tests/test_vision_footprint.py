@@ -11,10 +11,12 @@ import math
 
 import cv2
 import numpy as np
+import pytest
 from test_vision_support import CELL, perception, renderer
 
 from host.planning.dynamic import PathKeeper
 from host.planning.grid import GridFrame
+from host.planning.metric import RoomPlanner
 from host.pose.events import BedEvent
 from host.room.app import BedShape, Command, Log, PlanGoal, PlanUpdate, RoomCore
 from host.room.coordinator import Coordinator
@@ -31,10 +33,11 @@ IN_BED = PersonState("sitting_up", "lying", 1.0, "sit_up", 0.0, "back", None, No
 BESIDE = PersonState("out_of_bed", "sitting_edge", 1.0, "walk", 0.0, "back", 1.15, 0.5)
 
 
-def _frame(t: float, person: PersonState = IN_BED, covered: bool = False) -> np.ndarray:
-    """The robot at home; `covered`: something over its marker (the marker is not found)."""
+def _frame(t: float, person: PersonState = IN_BED, covered: bool = False,
+           theta: float = HOME[2]) -> np.ndarray:  # fmt: skip
+    """The robot at home, heading `theta`; `covered`: something over its marker (not found)."""
     r = renderer()
-    f = r.render(Scene(t=t, robot=HOME, person=person))
+    f = r.render(Scene(t=t, robot=(HOME[0], HOME[1], theta), person=person))
     if covered:
         x, y, _ = HOME
         h = 0.19
@@ -63,6 +66,22 @@ def test_a_lost_marker_leaves_the_robot_out_of_the_map_the_room_plans_on() -> No
     keeper = PathKeeper(GridFrame(CELL), robot_radius=0.35, margin=0.05)
     keeper.set_map(lost.blocked)
     path = keeper.set_goal(fix, BEDSIDE).path
+    assert path.found, path.message
+
+
+@pytest.mark.parametrize("turn_deg", [30, 45, 70])
+def test_a_robot_that_turned_on_its_spot_while_unseen_does_not_block_itself(turn_deg) -> None:
+    """It turns onto its heading at the base: turned by 30 degrees or more its corners show
+    outside the outline it was last seen with, inside its own radius ("the start is 0.33 m from
+    an obstacle, the robot needs 0.40" when only the last outline was held)."""
+    p = perception()
+    seen = p.process(_frame(1.0, theta=1.0), 1.0)
+    assert isinstance(seen.robot, RobotPose)
+    fix = (seen.robot.x, seen.robot.y)
+    lost = p.process(_frame(1.3, covered=True, theta=1.0 + math.radians(turn_deg)), 1.3)
+    assert isinstance(lost.robot, NotSeen) and lost.robot_held
+    assert not lost.blocked[_near(lost.blocked, fix, 0.45)].any()
+    path = RoomPlanner(lost.blocked, GridFrame(CELL), 0.35, 0.05).plan(fix, (0.5, 1.2))
     assert path.found, path.message
 
 

@@ -7,7 +7,8 @@ the camera sees them), which needs the calibration's camera model; without one t
 "not seen" (with the reason) and obstacles and the person are found as before.
 
 A frame in which the marker is lost (a hand over the top, a frame the detector misses) still
-takes the robot out of the obstacles at its last outline, for up to `hold_s` and while the
+takes the robot out of the obstacles where it was last seen, turned to the heading the
+difference fills best (it may have turned on its spot), for up to `hold_s` and while the
 difference still fills that outline (`Perception.robot_held`): the room goes on planning from
 its last fix for that long, and the robot's own body must never block its way there.  Nothing
 else is taken out: a person standing next to it stays an obstacle.
@@ -36,6 +37,7 @@ why, and the rebuild is retried after an exponential back-off (`rebuild.py`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -65,6 +67,8 @@ DOCK_SLACK = 0.05  # m round the dock zone: the robot parks within a few cm of i
 # fix_max_age_s, which the gateway passes as `hold_s`), so for that long the map it plans on
 # must not have the robot in it.
 HOLD_S = 1.0
+HOLD_TURNS = 18  # headings tried over half a turn for a robot held unseen: 10 degree steps
+HOLD_TIE = 0.01  # a fill no better than this keeps the heading nearer the last one
 
 
 @dataclass(frozen=True)
@@ -79,8 +83,8 @@ class Perception:
     night: bool
     learning: bool = False  # did this frame teach the maintained background?
     rebuild_error: str | None = None  # the last static map rebuild's failure, until one succeeds
-    # The marker was lost this frame, and the robot's last outline is what was taken out of the
-    # obstacles (it still stands there: the difference fills it; see HOLD_S).
+    # The marker was lost this frame, and the robot where it was last seen is what was taken out
+    # of the obstacles (it still stands there: the difference fills its outline; see HOLD_S).
     robot_held: bool = False
 
 
@@ -124,7 +128,7 @@ class RoomPerception:
             self._dock_floor = zone_cells(grid, [dock])  # what the base itself covers
         self.guard = AbsorbGuard(grid, keep)
         self._robot_seen = False  # a pose since the start or the last set_reference
-        self._last_outline: tuple[float, np.ndarray] | None = None  # (t, outline) last seen
+        self._last_pose: tuple[float, float, float, float] | None = None  # t, x, y, theta seen
         self.rebuild = StaticRebuild(self._build_static, threaded_rebuild)
         self._upkeep_config = upkeep
         self.upkeep: BackgroundUpkeep | None = None
@@ -137,7 +141,7 @@ class RoomPerception:
         """A new recorded reference: the static map is rebuilt now, and upkeep starts over."""
         self.rebuild.cancel()  # a rebuild of the old picture, running or waiting, is dropped
         self._robot_seen = False
-        self._last_outline = None
+        self._last_pose = None
         self.guard.reset()
         self.reference = reference
         self.static = self._build_static(reference.small)
@@ -174,23 +178,12 @@ class RoomPerception:
         changed = fg & ~self.static
         outline: np.ndarray | None = None
         if isinstance(robot, RobotPose):
-            spec = self.locator.spec
-            # The robot's boxes as the camera sees them, not just its footprint: the cabinet's
-            # sides and top land on the floor grid beyond the footprint, away from the nadir.
-            zone = self.locator.outline(robot.x, robot.y, robot.theta, grow=ROBOT_MARGIN)
-            if night:  # its light ring brightens the floor round it
-                disc = np.zeros(self.grid.shape, np.uint8)
-                k = 1.0 / self.grid.cell
-                centre = (int(robot.x * k), int(robot.y * k))
-                cv2.circle(disc, centre, int(round(spec.light_radius * k)), 1, -1)
-                zone |= disc.astype(bool)
-            changed &= ~zone
-            outline = zone
-            self._last_outline = (t, zone)
-        held = outline is None and self._held(fg, t)
-        if held:
-            assert self._last_outline is not None
-            changed &= ~self._last_outline[1]
+            outline = self._zone(robot.x, robot.y, robot.theta, night)
+            changed &= ~outline
+            self._last_pose = (t, robot.x, robot.y, robot.theta)
+        held = None if outline is not None else self._held(fg, t, night)
+        if held is not None:
+            changed &= ~held
         # Isolated cells are noise; a real obstacle is many cells wide.
         kernel = np.ones((3, 3), np.uint8)
         dynamic = cv2.morphologyEx(changed.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool)
@@ -203,19 +196,56 @@ class RoomPerception:
         err = self.rebuild.last_error
         return Perception(t, robot, self.static | dynamic, self.static, dynamic, largest(people),
                           gain, night, learning, None if err is None else str(err),
-                          held)  # fmt: skip
+                          held is not None)  # fmt: skip
 
-    def _held(self, fg: np.ndarray, t: float) -> bool:
-        """The marker is lost: does the robot still stand where it was last seen (seen at most
-        `hold_s` ago, and the difference still fills that outline, the guard's test)?  Its body
-        would otherwise be an obstacle round the very pose the room still plans from."""
-        if self._last_outline is None:
-            return False
-        seen_t, zone = self._last_outline
-        if not 0.0 <= t - seen_t <= self.hold_s or float(fg[zone].mean()) < HOLD_FILL:
-            self._last_outline = None  # it drove off, was carried out, or has been lost too long
-            return False
-        return True
+    def _zone(self, x: float, y: float, th: float, night: bool) -> np.ndarray:
+        """What is taken out of the obstacles for the robot at (x, y, th): its boxes as the
+        camera sees them, not just its footprint (the cabinet's sides and top land on the floor
+        grid beyond the footprint, away from the nadir), and at night its light ring."""
+        zone = self.locator.outline(x, y, th, grow=ROBOT_MARGIN)
+        if night:  # its light ring brightens the floor round it
+            disc = np.zeros(self.grid.shape, np.uint8)
+            k = 1.0 / self.grid.cell
+            centre = (int(x * k), int(y * k))
+            cv2.circle(disc, centre, int(round(self.locator.spec.light_radius * k)), 1, -1)
+            zone |= disc.astype(bool)
+        return zone
+
+    def _held(self, fg: np.ndarray, t: float, night: bool) -> np.ndarray | None:
+        """The marker is lost: the robot's outline where it was last seen (at most `hold_s`
+        ago), turned to the heading that best matches the difference there, when the difference
+        fills it (the guard's test) (it still stands there); else None.  Its body would otherwise be an
+        obstacle round the very pose the room still plans from.
+
+        It may have turned on its spot since (it turns onto its heading at the base and the
+        bedside): a box turned by 30 degrees already shows its corners outside the old outline,
+        0.3 m from its centre, inside its own radius.  The box looks the same turned by half a
+        turn, so HOLD_TURNS headings over half a turn, from the last one outwards (a tie keeps
+        the nearer), cover every heading to within half a step, less than ROBOT_MARGIN at its
+        corners."""
+        if self._last_pose is None:
+            return None
+        seen_t, x, y, th = self._last_pose
+        if not 0.0 <= t - seen_t <= self.hold_s:
+            self._last_pose = None  # lost too long: the room has no fresh fix to plan from
+            return None
+        step = math.pi / HOLD_TURNS
+        turns = sorted(range(-(HOLD_TURNS // 2), (HOLD_TURNS + 1) // 2), key=abs)
+        zones = [self._zone(x, y, th + k * step, night) for k in turns]
+        # Against the difference inside all of them (the robot, whatever its heading): an
+        # outline the body merely contains fills as well as the right one, so the overlap is
+        # taken over the union, not over the outline alone.
+        body = fg & np.logical_or.reduce(zones)
+        best, best_score = zones[0], -1.0
+        for zone in zones:
+            both = int(np.count_nonzero(zone & body))
+            score = both / max(1, int(np.count_nonzero(zone | body)))
+            if score > best_score + HOLD_TIE:
+                best, best_score = zone, score
+        if float(fg[best].mean()) < HOLD_FILL:
+            self._last_pose = None  # it drove off unseen, or was carried out
+            return None
+        return best
 
     def robot_accounted(self, fg: np.ndarray) -> bool:
         """Is it known where the robot is (so it can be kept out of what is learnt)?  Seen since
