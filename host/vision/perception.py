@@ -214,8 +214,8 @@ class RoomPerception:
     def _held(self, fg: np.ndarray, t: float, night: bool) -> np.ndarray | None:
         """The marker is lost: the robot's outline where it was last seen (at most `hold_s`
         ago), turned to the heading that best matches the difference there, when the difference
-        fills it (the guard's test) (it still stands there); else None.  Its body would otherwise be an
-        obstacle round the very pose the room still plans from.
+        fills it (the guard's test: it still stands there); else None.  Its body would otherwise
+        be an obstacle round the very pose the room still plans from.
 
         It may have turned on its spot since (it turns onto its heading at the base and the
         bedside): a box turned by 30 degrees already shows its corners outside the old outline,
