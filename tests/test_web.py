@@ -76,7 +76,7 @@ def test_web_options_are_checked_at_load() -> None:
             read_room(cfg)
             cfg.check_unused()
     # the template's commented [web] section, uncommented, is what the reader knows
-    tpl = ROOM_TOML[ROOM_TOML.index("# [web]") :]
+    tpl = ROOM_TOML[ROOM_TOML.index("# [web]") :].split("\n\n")[0]  # the [web] block alone
     text = "\n".join(line[2:] for line in tpl.splitlines() if line[2:3].isalpha() or
                      line.startswith("# ["))  # fmt: skip
     cfg = loads(
