@@ -27,9 +27,13 @@ setup: $(STAMP)
 
 # The firmware-in-the-loop tests run the real ELFs: build them first (without the budget check,
 # which has its own test).  Without gcc-avr the build fails and those tests say what to install.
+# Two passes: everything else on TEST_JOBS workers (a file per worker), then the tests held to
+# the wall clock (marked realtime in tests/conftest.py) by themselves.
+TEST_JOBS ?= 3
 test: $(STAMP)
 	-@$(MAKE) -s -C firmware images
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile -m "not slow and not realtime"
+	$(PY) -m pytest -q -m "realtime and not slow"
 
 soak: $(STAMP)
 	$(PY) -m pytest -q -m slow -o addopts="-ra --strict-markers"

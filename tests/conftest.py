@@ -62,6 +62,25 @@ def gcc() -> str:
     return found
 
 
+# Files whose tests hold a device emulated in real time to the wall clock (the ATmegas on simavr,
+# the Pioneer's 100 ms SIPs, the radio's latency, the camera's frame rate): `make test` runs them
+# by themselves, after the rest has run in parallel, so that no other test takes their CPU.
+REALTIME_FILES = {
+    "test_avr_harness.py",
+    "test_firmware_sim.py",
+    "test_board_contract.py",
+    "test_sim_pioneer.py",
+    "test_sim_xbee.py",
+    "test_sim_camera.py",
+}
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.path.name in REALTIME_FILES:
+            item.add_marker(pytest.mark.realtime)
+
+
 HOLD_OPS = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b, ">=": lambda a, b: a >= b,
             ">": lambda a, b: a > b, "==": lambda a, b: a == b}  # fmt: skip
 

@@ -468,6 +468,7 @@ def test_directions_in_streams():
 FLIP_PACKETS = [h(w) for _, w, _, _ in WORKED] + [HAND_SIP, p2os.encode_sync2_reply("x", "y", "z")]
 
 
+@settings(deadline=None)  # each example flips every bit of a packet: slow on a busy machine
 @given(st.one_of(commands, sips, sync2_replies))
 def test_every_single_bit_flip_is_rejected(raw):
     # A flip in a data word changes the sum by +-2**k (never 0 mod 2**16), a flip in the odd last

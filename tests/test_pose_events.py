@@ -18,6 +18,7 @@ def score(night, events, name):
     return scoring.match([e.t for e in events if e.name == name], t, onset)
 
 
+@pytest.mark.timeout(300)  # CPU-bound (eight hours at 10 Hz): minutes on a shared machine
 def test_sat_up_on_an_eight_hour_night():
     night, events = night_and_events(0)
     assert night.recording.t[-1] >= 8 * 3600
