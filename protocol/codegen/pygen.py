@@ -2,7 +2,12 @@
 
 The generated module has no construct and no classes per message: messages are dicts, so the
 same code runs on CPython, the MicroPython unix port and a MicroPython board.  MicroPython's
-struct.pack silently truncates out-of-range integers, so the encoders range-check every field.
+struct.pack silently truncates out-of-range integers, so the encoder range-checks every field.
+
+Table-driven: one generic `_encode`/`_decode` over each message's layout string (_LAYOUT) and the
+catalog tables the module exports anyway (FIELDS, ENUM_FIELDS, MAX_LEN), not a function per
+message.  On a MicroPython board the module's code and constants stay in the heap for good; the
+function-per-message codec kept 49 KB there, this one 36 KB (bench/mpy_robot.py).
 """
 
 from __future__ import annotations
@@ -53,122 +58,39 @@ def _fixed_format(spec: MessageSpec) -> str:
     return fmt
 
 
-def _check(w: _Writer, spec: MessageSpec, f: FieldSpec, var: str, indent: int, label: str) -> None:
-    lo, hi = SCALAR_BY_TYPE[f.type][2:]
-    if f.enum:
-        w(f"if isinstance({var}, str):", indent)
-        w(f"{var} = _enum_value({spec.name!r}, {label!r}, {f.enum!r}, {var})", indent + 1)
-    w(f"if not isinstance({var}, int) or not {lo} <= {var} <= {hi}:", indent)
-    w(f"_bad_value({spec.name!r}, {label!r}, {var}, {lo}, {hi})", indent + 1)
+def _range_table() -> str:
+    """_RANGE: struct char -> (lo, hi), what every encoder range-checks against."""
+    items = [f"{c!r}: ({lo}, {hi})" for c, _, lo, hi in SCALAR_BY_TYPE.values()]
+    return "_RANGE = {" + ", ".join(items) + "}"
 
 
-def _encoder(w: _Writer, spec: MessageSpec) -> None:
-    fn = f"_enc_{spec.name.lower()}"
-    w(f"def {fn}(d):")
-    if not spec.fields:
-        w("return b''", 1)
-        return
-    args: list[str] = []
-    for i, f in enumerate(_fixed_fields(spec)):
-        if f.kind == "scalar":
-            v = f"v{i}"
-            w(f"{v} = d[{f.name!r}]", 1)
-            _check(w, spec, f, v, 1, f.name)
-            args.append(v)
-        else:  # fixed array
-            a = f"a{i}"
-            w(f"{a} = d[{f.name!r}]", 1)
-            w(f"if not isinstance({a}, (list, tuple)) or len({a}) != {f.length}:", 1)
-            w(f"_bad_count({spec.name!r}, {f.name!r}, {a}, {f.length}, {f.length})", 2)
-            for k in range(f.length):
-                v = f"v{i}_{k}"
-                w(f"{v} = {a}[{k}]", 1)
-                _check(w, spec, f, v, 1, f"{f.name}[{k}]")
-                args.append(v)
-    fixed = f"pack({'<' + _fixed_format(spec)!r}, {', '.join(args)})" if args else "b''"
+def _layout(spec: MessageSpec) -> str:
+    """One message's layout for the generic codec, as one short string (a string, not tuples of
+    field tuples: on MicroPython each small constant object costs ~70 bytes of heap for good).
+
+    The fixed fields' struct format ("<" then one char per field in FIELDS order, an array's
+    length before its char), then for a variable-length last field "|" and either "s" (UTF-8
+    text) or its items' struct format (members named in _ITEMS, or a bare scalar).
+    """
+    out = "<" + _fixed_format(spec)
     var = _var_field(spec)
-    if var is None:
-        w(f"return {fixed}", 1)
-        return
-    w(f"head = {fixed}", 1)
-    if var.kind == "text":
-        w(f"s = d[{var.name!r}]", 1)
-        w("if not isinstance(s, str):", 1)
-        w(f"_bad_type({spec.name!r}, {var.name!r}, s, 'str')", 2)
-        w("b = s.encode()", 1)
-        w(f"if len(b) > {var.max_len}:", 1)
-        w(f"_bad_count({spec.name!r}, {var.name!r}, b, 0, {var.max_len})", 2)
-        w("return head + bytes((len(b),)) + b", 1)
-        return
-    w(f"items = d[{var.name!r}]", 1)
-    w(f"if not isinstance(items, (list, tuple)) or len(items) > {var.max_len}:", 1)
-    w(f"_bad_count({spec.name!r}, {var.name!r}, items, 0, {var.max_len})", 2)
-    w("out = [head, bytes((len(items),))]", 1)
-    w("for it in items:", 1)
-    if var.members:
-        fmt = "<" + "".join(_fmt(m.type) for m in var.members)
-        names = []
-        for j, m in enumerate(var.members):
-            v = f"m{j}"
-            w(f"{v} = it[{m.name!r}]", 2)
-            _check(w, spec, m, v, 2, f"{var.name}[].{m.name}")
-            names.append(v)
-        w(f"out.append(pack({fmt!r}, {', '.join(names)}))", 2)
-    else:
-        _check(w, spec, var, "it", 2, f"{var.name}[]")
-        w(f"out.append(pack({'<' + _fmt(var.type)!r}, it))", 2)
-    w("return b''.join(out)", 1)
-
-
-def _decoder(w: _Writer, spec: MessageSpec) -> None:
-    fn = f"_dec_{spec.name.lower()}"
-    w(f"def {fn}(p):")
-    n = spec.fixed_size
-    var = _var_field(spec)
-    if var is None:
-        w(f"if len(p) != {n}:", 1)
-        w(f"_bad_length({spec.name!r}, len(p), {str(n)!r})", 2)
-    else:
-        w(f"if len(p) < {n + 1}:", 1)
-        w(f"_bad_length({spec.name!r}, len(p), {'at least ' + str(n + 1)!r})", 2)
-    if not spec.fields:
-        w("return {}", 1)
-        return
-    parts: list[str] = []
-    if _fixed_fields(spec):
-        w(f"v = unpack_from({'<' + _fixed_format(spec)!r}, p, 0)", 1)
-        k = 0
-        for f in _fixed_fields(spec):
-            if f.kind == "scalar":
-                parts.append(f"{f.name!r}: v[{k}]")
-                k += 1
-            else:
-                parts.append(f"{f.name!r}: list(v[{k}:{k + f.length}])")
-                k += f.length
     if var is not None:
-        w(f"n = p[{n}]", 1)
-        size = 1 if var.kind == "text" else var.item_size
-        w(f"if n > {var.max_len} or len(p) != {n + 1} + n * {size}:", 1)
-        w(
-            f"_bad_var_length({spec.name!r}, {var.name!r}, len(p), n, {n + 1}, {size}, "
-            f"{var.max_len})",
-            2,
-        )
         if var.kind == "text":
-            w(f"text = _text({spec.name!r}, {var.name!r}, p[{n + 1}:])", 1)
-            parts.append(f"{var.name!r}: text")
+            out += "|s"
         elif var.members:
-            fmt = "<" + "".join(_fmt(m.type) for m in var.members)
-            w("items = []", 1)
-            w(f"for i in range({n + 1}, len(p), {size}):", 1)
-            w(f"t = unpack_from({fmt!r}, p, i)", 2)
-            fields = ", ".join(f"{m.name!r}: t[{j}]" for j, m in enumerate(var.members))
-            w(f"items.append({{{fields}}})", 2)
-            parts.append(f"{var.name!r}: items")
+            out += "|<" + "".join(_fmt(m.type) for m in var.members)
         else:
-            w(f"items = list(unpack_from('<%d{_fmt(var.type)}' % n, p, {n + 1}))", 1)
-            parts.append(f"{var.name!r}: items")
-    w("return {" + ", ".join(parts) + "}", 1)
+            out += "|<" + _fmt(var.type)
+    return out
+
+
+def _items_row(spec: MessageSpec) -> str | None:
+    """_ITEMS row: a struct list's members as ((name, enum or None), ...)."""
+    var = _var_field(spec)
+    if var is None or not var.members:
+        return None
+    members = "".join(f"({m.name!r}, {m.enum!r}), " for m in var.members).rstrip(" ")
+    return f"    0x{spec.id:02X}: ({members}),"
 
 
 _HELPERS = '''
@@ -237,11 +159,145 @@ def message_name(msg_id):
     return name
 
 
+_NONE = {}  # ENUM_FIELDS of a message without enum fields
+
+
+def _label(field, k):
+    """The field's name in an error: k is None (scalar), an index (array), '' (a list item) or a
+    member name (a list item's member)."""
+    if k is None:
+        return field
+    if k == "":
+        return field + "[]"
+    if isinstance(k, int):
+        return "%s[%d]" % (field, k)
+    return "%s[].%s" % (field, k)
+
+
+def _int(msg, field, k, c, enum, v):
+    """v checked against struct char c's range (an enum member may be given by name)."""
+    if enum is not None and isinstance(v, str):
+        v = _enum_value(msg, _label(field, k), enum, v)
+    lo, hi = _RANGE[c]
+    if not isinstance(v, int) or not lo <= v <= hi:
+        _bad_value(msg, _label(field, k), v, lo, hi)
+    return v
+
+
+def _encode(i, d):
+    """Payload bytes of message i from a dict of field values, every field checked.  One code for
+    every message, driven by the catalog's tables (_LAYOUT, FIELDS, ENUM_FIELDS, MAX_LEN, _ITEMS):
+    a function per message would cost a board's heap several times as much."""
+    msg = NAMES[i]
+    layout = _LAYOUT[i]
+    names = FIELDS[i]
+    enums = ENUM_FIELDS.get(i, _NONE)
+    args = []
+    f = n = 0
+    for c in layout[1:]:
+        if c == "|":
+            break
+        if "0" <= c <= "9":
+            n = n * 10 + ord(c) - 48
+            continue
+        name = names[f]
+        f += 1
+        v = d[name]
+        if not n:
+            args.append(_int(msg, name, None, c, enums.get(name), v))
+            continue
+        if not isinstance(v, (list, tuple)) or len(v) != n:
+            _bad_count(msg, name, v, n, n)
+        for k in range(n):
+            args.append(_int(msg, name, k, c, enums.get(name), v[k]))
+        n = 0
+    bar = layout.find("|")
+    head = pack(layout if bar < 0 else layout[:bar], *args)
+    if bar < 0:
+        return head
+    name = names[f]
+    most = MAX_LEN[i][name]
+    ifmt = layout[bar + 1 :]
+    if ifmt == "s":  # UTF-8 text
+        s = d[name]
+        if not isinstance(s, str):
+            _bad_type(msg, name, s, "str")
+        b = s.encode()
+        if len(b) > most:
+            _bad_count(msg, name, b, 0, most)
+        return head + bytes((len(b),)) + b
+    items = d[name]
+    if not isinstance(items, (list, tuple)) or len(items) > most:
+        _bad_count(msg, name, items, 0, most)
+    out = [head, bytes((len(items),))]
+    members = _ITEMS.get(i)
+    for it in items:
+        if members is None:  # bare scalars
+            out.append(pack(ifmt, _int(msg, name, "", ifmt[1], enums.get(name), it)))
+        else:
+            vals = [_int(msg, name, m[0], ifmt[1 + j], m[1], it[m[0]])
+                    for j, m in enumerate(members)]  # fmt: skip
+            out.append(pack(ifmt, *vals))
+    return b"".join(out)
+
+
+def _decode(i, p):
+    """Dict of field values of message i from a payload whose length is checked first."""
+    msg = NAMES[i]
+    layout = _LAYOUT[i]
+    names = FIELDS[i]
+    bar = layout.find("|")
+    fmt = layout if bar < 0 else layout[:bar]
+    size = calcsize(fmt)
+    if bar < 0:
+        if len(p) != size:
+            _bad_length(msg, len(p), str(size))
+    elif len(p) < size + 1:
+        _bad_length(msg, len(p), "at least %d" % (size + 1))
+    out = {}
+    v = unpack_from(fmt, p, 0)
+    f = k = n = 0
+    for c in fmt[1:]:
+        if "0" <= c <= "9":
+            n = n * 10 + ord(c) - 48
+            continue
+        if n:
+            out[names[f]] = list(v[k : k + n])
+            k += n
+            n = 0
+        else:
+            out[names[f]] = v[k]
+            k += 1
+        f += 1
+    if bar < 0:
+        return out
+    name = names[f]
+    most = MAX_LEN[i][name]
+    ifmt = layout[bar + 1 :]
+    isize = 1 if ifmt == "s" else calcsize(ifmt)
+    n = p[size]
+    if n > most or len(p) != size + 1 + n * isize:
+        _bad_var_length(msg, name, len(p), n, size + 1, isize, most)
+    if ifmt == "s":
+        out[name] = _text(msg, name, p[size + 1 :])
+        return out
+    members = _ITEMS.get(i)
+    items = []
+    for j in range(size + 1, len(p), isize):
+        t = unpack_from(ifmt, p, j)
+        if members is None:
+            items.append(t[0])
+        else:
+            items.append({m[0]: t[x] for x, m in enumerate(members)})
+    out[name] = items
+    return out
+
+
 def encode(msg, fields=None):
     """Payload bytes of message `msg` (id or name) from a dict of field values."""
     i = message_id(msg)
     try:
-        return _ENC[i](fields or {})
+        return _encode(i, fields or {})
     except KeyError as e:
         raise FieldValueError("%s: missing field %s" % (NAMES[i], e))
     except TypeError as e:
@@ -250,10 +306,9 @@ def encode(msg, fields=None):
 
 def decode(msg_id, payload):
     """Dict of field values of message `msg_id` from its payload bytes."""
-    f = _DEC.get(msg_id)
-    if f is None:
+    if msg_id not in _LAYOUT:
         raise UnknownMessageError("no message with id 0x%02x in the catalog" % msg_id)
-    return f(payload)
+    return _decode(msg_id, payload)
 
 
 def enum_name(enum, value):
@@ -277,7 +332,7 @@ def render(
     w("# Do not edit: change the catalog and regenerate.  MicroPython-compatible (struct only).")
     w('"""Message ids, enums and payload codecs of the Nightstand protocol."""')
     w()
-    w("from struct import pack, unpack_from")
+    w("from struct import calcsize, pack, unpack_from")
     w()
     w("from .errors import FieldValueError, PayloadLengthError, UnknownMessageError")
     w()
@@ -327,16 +382,17 @@ def render(
         if ml:
             w(f"    0x{s.id:02X}: {ml!r},")
     w("}")
-    w()
+    w("# the range of each struct char the encoders check (MicroPython's pack truncates silently)")
+    w(_range_table())
+    w("# every message's struct layout, for the one generic encoder and decoder (see _encode)")
+    w("_LAYOUT = {" + ", ".join(f"0x{s.id:02X}: {_layout(s)!r}" for s in specs) + "}")
+    w("# the members of a list of structs: {msg_id: ((name, enum or None), ...)}")
+    w("_ITEMS = {")
     for s in specs:
-        w()
-        _encoder(w, s)
-        w()
-        w()
-        _decoder(w, s)
-        w()
+        row = _items_row(s)
+        if row:
+            w(row)
+    w("}")
     w()
-    w("_ENC = {" + ", ".join(f"0x{s.id:02X}: _enc_{s.name.lower()}" for s in specs) + "}")
-    w("_DEC = {" + ", ".join(f"0x{s.id:02X}: _dec_{s.name.lower()}" for s in specs) + "}")
     w(_HELPERS.rstrip("\n"))
     return w.text()

@@ -2,7 +2,7 @@
 # Do not edit: change the catalog and regenerate.  MicroPython-compatible (struct only).
 """Message ids, enums and payload codecs of the Nightstand protocol."""
 
-from struct import pack, unpack_from
+from struct import calcsize, pack, unpack_from
 
 from .errors import FieldValueError, PayloadLengthError, UnknownMessageError
 
@@ -244,846 +244,15 @@ MAX_LEN = {
     0x09: {'text': 57},
     0x62: {'points': 13},
 }
+# the range of each struct char the encoders check (MicroPython's pack truncates silently)
+_RANGE = {'B': (0, 255), 'b': (-128, 127), 'H': (0, 65535), 'h': (-32768, 32767), 'I': (0, 4294967295), 'i': (-2147483648, 2147483647)}
+# every message's struct layout, for the one generic encoder and decoder (see _encode)
+_LAYOUT = {0x01: '<', 0x02: '<BBBBBII', 0x03: '<BB', 0x04: '<I', 0x05: '<II', 0x06: '<', 0x07: '<IHHHHHHHBB', 0x08: '<BBH', 0x09: '<B|s', 0x0A: '<Bi', 0x0B: '<B', 0x0C: '<Bi', 0x0D: '<', 0x0E: '<H', 0x20: '<BBHHHBB', 0x21: '<HHHB', 0x22: '<BBH', 0x23: '<BBBB', 0x24: '<BBB', 0x25: '<BBBBBBBH', 0x30: '<B', 0x31: '<BBH', 0x32: '<B', 0x33: '<BH', 0x34: '<BB', 0x35: '<', 0x40: '<I4iB', 0x60: '<IhhhhhHBB', 0x61: '<IhhhB', 0x62: '<HB|<hh', 0x63: '<HHBIHhB', 0x64: '<HBB', 0x65: '<B', 0x66: '<BHB', 0x67: '<BBB', 0x68: '<IB', 0x69: '<IhhB'}
+# the members of a list of structs: {msg_id: ((name, enum or None), ...)}
+_ITEMS = {
+    0x62: (('x_mm', None), ('y_mm', None),),
+}
 
-
-def _enc_hello_req(d):
-    return b''
-
-
-def _dec_hello_req(p):
-    if len(p) != 0:
-        _bad_length('HELLO_REQ', len(p), '0')
-    return {}
-
-
-def _enc_hello(d):
-    v0 = d['proto_version']
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('HELLO', 'proto_version', v0, 0, 255)
-    v1 = d['board_kind']
-    if isinstance(v1, str):
-        v1 = _enum_value('HELLO', 'board_kind', 'BoardKind', v1)
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('HELLO', 'board_kind', v1, 0, 255)
-    v2 = d['fw_major']
-    if not isinstance(v2, int) or not 0 <= v2 <= 255:
-        _bad_value('HELLO', 'fw_major', v2, 0, 255)
-    v3 = d['fw_minor']
-    if not isinstance(v3, int) or not 0 <= v3 <= 255:
-        _bad_value('HELLO', 'fw_minor', v3, 0, 255)
-    v4 = d['fw_patch']
-    if not isinstance(v4, int) or not 0 <= v4 <= 255:
-        _bad_value('HELLO', 'fw_patch', v4, 0, 255)
-    v5 = d['schema_hash']
-    if not isinstance(v5, int) or not 0 <= v5 <= 4294967295:
-        _bad_value('HELLO', 'schema_hash', v5, 0, 4294967295)
-    v6 = d['device_id']
-    if not isinstance(v6, int) or not 0 <= v6 <= 4294967295:
-        _bad_value('HELLO', 'device_id', v6, 0, 4294967295)
-    return pack('<BBBBBII', v0, v1, v2, v3, v4, v5, v6)
-
-
-def _dec_hello(p):
-    if len(p) != 13:
-        _bad_length('HELLO', len(p), '13')
-    v = unpack_from('<BBBBBII', p, 0)
-    return {'proto_version': v[0], 'board_kind': v[1], 'fw_major': v[2], 'fw_minor': v[3], 'fw_patch': v[4], 'schema_hash': v[5], 'device_id': v[6]}
-
-
-def _enc_ack(d):
-    v0 = d['seq']
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('ACK', 'seq', v0, 0, 255)
-    v1 = d['status']
-    if isinstance(v1, str):
-        v1 = _enum_value('ACK', 'status', 'AckStatus', v1)
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('ACK', 'status', v1, 0, 255)
-    return pack('<BB', v0, v1)
-
-
-def _dec_ack(p):
-    if len(p) != 2:
-        _bad_length('ACK', len(p), '2')
-    v = unpack_from('<BB', p, 0)
-    return {'seq': v[0], 'status': v[1]}
-
-
-def _enc_ping(d):
-    v0 = d['token']
-    if not isinstance(v0, int) or not 0 <= v0 <= 4294967295:
-        _bad_value('PING', 'token', v0, 0, 4294967295)
-    return pack('<I', v0)
-
-
-def _dec_ping(p):
-    if len(p) != 4:
-        _bad_length('PING', len(p), '4')
-    v = unpack_from('<I', p, 0)
-    return {'token': v[0]}
-
-
-def _enc_pong(d):
-    v0 = d['token']
-    if not isinstance(v0, int) or not 0 <= v0 <= 4294967295:
-        _bad_value('PONG', 'token', v0, 0, 4294967295)
-    v1 = d['uptime_ms']
-    if not isinstance(v1, int) or not 0 <= v1 <= 4294967295:
-        _bad_value('PONG', 'uptime_ms', v1, 0, 4294967295)
-    return pack('<II', v0, v1)
-
-
-def _dec_pong(p):
-    if len(p) != 8:
-        _bad_length('PONG', len(p), '8')
-    v = unpack_from('<II', p, 0)
-    return {'token': v[0], 'uptime_ms': v[1]}
-
-
-def _enc_stats_req(d):
-    return b''
-
-
-def _dec_stats_req(p):
-    if len(p) != 0:
-        _bad_length('STATS_REQ', len(p), '0')
-    return {}
-
-
-def _enc_stats(d):
-    v0 = d['uptime_ms']
-    if not isinstance(v0, int) or not 0 <= v0 <= 4294967295:
-        _bad_value('STATS', 'uptime_ms', v0, 0, 4294967295)
-    v1 = d['rx_frames']
-    if not isinstance(v1, int) or not 0 <= v1 <= 65535:
-        _bad_value('STATS', 'rx_frames', v1, 0, 65535)
-    v2 = d['rx_dropped']
-    if not isinstance(v2, int) or not 0 <= v2 <= 65535:
-        _bad_value('STATS', 'rx_dropped', v2, 0, 65535)
-    v3 = d['rx_duplicates']
-    if not isinstance(v3, int) or not 0 <= v3 <= 65535:
-        _bad_value('STATS', 'rx_duplicates', v3, 0, 65535)
-    v4 = d['rx_overflow']
-    if not isinstance(v4, int) or not 0 <= v4 <= 65535:
-        _bad_value('STATS', 'rx_overflow', v4, 0, 65535)
-    v5 = d['tx_frames']
-    if not isinstance(v5, int) or not 0 <= v5 <= 65535:
-        _bad_value('STATS', 'tx_frames', v5, 0, 65535)
-    v6 = d['tx_overflow']
-    if not isinstance(v6, int) or not 0 <= v6 <= 65535:
-        _bad_value('STATS', 'tx_overflow', v6, 0, 65535)
-    v7 = d['loop_max_us']
-    if not isinstance(v7, int) or not 0 <= v7 <= 65535:
-        _bad_value('STATS', 'loop_max_us', v7, 0, 65535)
-    v8 = d['reset_flags']
-    if not isinstance(v8, int) or not 0 <= v8 <= 255:
-        _bad_value('STATS', 'reset_flags', v8, 0, 255)
-    v9 = d['active_faults']
-    if not isinstance(v9, int) or not 0 <= v9 <= 255:
-        _bad_value('STATS', 'active_faults', v9, 0, 255)
-    return pack('<IHHHHHHHBB', v0, v1, v2, v3, v4, v5, v6, v7, v8, v9)
-
-
-def _dec_stats(p):
-    if len(p) != 20:
-        _bad_length('STATS', len(p), '20')
-    v = unpack_from('<IHHHHHHHBB', p, 0)
-    return {'uptime_ms': v[0], 'rx_frames': v[1], 'rx_dropped': v[2], 'rx_duplicates': v[3], 'rx_overflow': v[4], 'tx_frames': v[5], 'tx_overflow': v[6], 'loop_max_us': v[7], 'reset_flags': v[8], 'active_faults': v[9]}
-
-
-def _enc_fault(d):
-    v0 = d['code']
-    if isinstance(v0, str):
-        v0 = _enum_value('FAULT', 'code', 'FaultCode', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('FAULT', 'code', v0, 0, 255)
-    v1 = d['active']
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('FAULT', 'active', v1, 0, 255)
-    v2 = d['detail']
-    if not isinstance(v2, int) or not 0 <= v2 <= 65535:
-        _bad_value('FAULT', 'detail', v2, 0, 65535)
-    return pack('<BBH', v0, v1, v2)
-
-
-def _dec_fault(p):
-    if len(p) != 4:
-        _bad_length('FAULT', len(p), '4')
-    v = unpack_from('<BBH', p, 0)
-    return {'code': v[0], 'active': v[1], 'detail': v[2]}
-
-
-def _enc_log(d):
-    v0 = d['level']
-    if isinstance(v0, str):
-        v0 = _enum_value('LOG', 'level', 'LogLevel', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('LOG', 'level', v0, 0, 255)
-    head = pack('<B', v0)
-    s = d['text']
-    if not isinstance(s, str):
-        _bad_type('LOG', 'text', s, 'str')
-    b = s.encode()
-    if len(b) > 57:
-        _bad_count('LOG', 'text', b, 0, 57)
-    return head + bytes((len(b),)) + b
-
-
-def _dec_log(p):
-    if len(p) < 2:
-        _bad_length('LOG', len(p), 'at least 2')
-    v = unpack_from('<B', p, 0)
-    n = p[1]
-    if n > 57 or len(p) != 2 + n * 1:
-        _bad_var_length('LOG', 'text', len(p), n, 2, 1, 57)
-    text = _text('LOG', 'text', p[2:])
-    return {'level': v[0], 'text': text}
-
-
-def _enc_config_set(d):
-    v0 = d['key']
-    if isinstance(v0, str):
-        v0 = _enum_value('CONFIG_SET', 'key', 'ConfigKey', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('CONFIG_SET', 'key', v0, 0, 255)
-    v1 = d['value']
-    if not isinstance(v1, int) or not -2147483648 <= v1 <= 2147483647:
-        _bad_value('CONFIG_SET', 'value', v1, -2147483648, 2147483647)
-    return pack('<Bi', v0, v1)
-
-
-def _dec_config_set(p):
-    if len(p) != 5:
-        _bad_length('CONFIG_SET', len(p), '5')
-    v = unpack_from('<Bi', p, 0)
-    return {'key': v[0], 'value': v[1]}
-
-
-def _enc_config_get(d):
-    v0 = d['key']
-    if isinstance(v0, str):
-        v0 = _enum_value('CONFIG_GET', 'key', 'ConfigKey', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('CONFIG_GET', 'key', v0, 0, 255)
-    return pack('<B', v0)
-
-
-def _dec_config_get(p):
-    if len(p) != 1:
-        _bad_length('CONFIG_GET', len(p), '1')
-    v = unpack_from('<B', p, 0)
-    return {'key': v[0]}
-
-
-def _enc_config_value(d):
-    v0 = d['key']
-    if isinstance(v0, str):
-        v0 = _enum_value('CONFIG_VALUE', 'key', 'ConfigKey', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('CONFIG_VALUE', 'key', v0, 0, 255)
-    v1 = d['value']
-    if not isinstance(v1, int) or not -2147483648 <= v1 <= 2147483647:
-        _bad_value('CONFIG_VALUE', 'value', v1, -2147483648, 2147483647)
-    return pack('<Bi', v0, v1)
-
-
-def _dec_config_value(p):
-    if len(p) != 5:
-        _bad_length('CONFIG_VALUE', len(p), '5')
-    v = unpack_from('<Bi', p, 0)
-    return {'key': v[0], 'value': v[1]}
-
-
-def _enc_config_save(d):
-    return b''
-
-
-def _dec_config_save(p):
-    if len(p) != 0:
-        _bad_length('CONFIG_SAVE', len(p), '0')
-    return {}
-
-
-def _enc_reboot(d):
-    v0 = d['magic']
-    if not isinstance(v0, int) or not 0 <= v0 <= 65535:
-        _bad_value('REBOOT', 'magic', v0, 0, 65535)
-    return pack('<H', v0)
-
-
-def _dec_reboot(p):
-    if len(p) != 2:
-        _bad_length('REBOOT', len(p), '2')
-    v = unpack_from('<H', p, 0)
-    return {'magic': v[0]}
-
-
-def _enc_nunchuck_state(d):
-    v0 = d['joy_x']
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('NUNCHUCK_STATE', 'joy_x', v0, 0, 255)
-    v1 = d['joy_y']
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('NUNCHUCK_STATE', 'joy_y', v1, 0, 255)
-    v2 = d['accel_x']
-    if not isinstance(v2, int) or not 0 <= v2 <= 65535:
-        _bad_value('NUNCHUCK_STATE', 'accel_x', v2, 0, 65535)
-    v3 = d['accel_y']
-    if not isinstance(v3, int) or not 0 <= v3 <= 65535:
-        _bad_value('NUNCHUCK_STATE', 'accel_y', v3, 0, 65535)
-    v4 = d['accel_z']
-    if not isinstance(v4, int) or not 0 <= v4 <= 65535:
-        _bad_value('NUNCHUCK_STATE', 'accel_z', v4, 0, 65535)
-    v5 = d['buttons']
-    if not isinstance(v5, int) or not 0 <= v5 <= 255:
-        _bad_value('NUNCHUCK_STATE', 'buttons', v5, 0, 255)
-    v6 = d['present']
-    if not isinstance(v6, int) or not 0 <= v6 <= 255:
-        _bad_value('NUNCHUCK_STATE', 'present', v6, 0, 255)
-    return pack('<BBHHHBB', v0, v1, v2, v3, v4, v5, v6)
-
-
-def _dec_nunchuck_state(p):
-    if len(p) != 10:
-        _bad_length('NUNCHUCK_STATE', len(p), '10')
-    v = unpack_from('<BBHHHBB', p, 0)
-    return {'joy_x': v[0], 'joy_y': v[1], 'accel_x': v[2], 'accel_y': v[3], 'accel_z': v[4], 'buttons': v[5], 'present': v[6]}
-
-
-def _enc_ir_range(d):
-    v0 = d['adc']
-    if not isinstance(v0, int) or not 0 <= v0 <= 65535:
-        _bad_value('IR_RANGE', 'adc', v0, 0, 65535)
-    v1 = d['millivolts']
-    if not isinstance(v1, int) or not 0 <= v1 <= 65535:
-        _bad_value('IR_RANGE', 'millivolts', v1, 0, 65535)
-    v2 = d['distance_mm']
-    if not isinstance(v2, int) or not 0 <= v2 <= 65535:
-        _bad_value('IR_RANGE', 'distance_mm', v2, 0, 65535)
-    v3 = d['near']
-    if not isinstance(v3, int) or not 0 <= v3 <= 255:
-        _bad_value('IR_RANGE', 'near', v3, 0, 255)
-    return pack('<HHHB', v0, v1, v2, v3)
-
-
-def _dec_ir_range(p):
-    if len(p) != 7:
-        _bad_length('IR_RANGE', len(p), '7')
-    v = unpack_from('<HHHB', p, 0)
-    return {'adc': v[0], 'millivolts': v[1], 'distance_mm': v[2], 'near': v[3]}
-
-
-def _enc_door_state(d):
-    v0 = d['position']
-    if isinstance(v0, str):
-        v0 = _enum_value('DOOR_STATE', 'position', 'DoorPosition', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('DOOR_STATE', 'position', v0, 0, 255)
-    v1 = d['cause']
-    if isinstance(v1, str):
-        v1 = _enum_value('DOOR_STATE', 'cause', 'Cause', v1)
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('DOOR_STATE', 'cause', v1, 0, 255)
-    v2 = d['pulse_us']
-    if not isinstance(v2, int) or not 0 <= v2 <= 65535:
-        _bad_value('DOOR_STATE', 'pulse_us', v2, 0, 65535)
-    return pack('<BBH', v0, v1, v2)
-
-
-def _dec_door_state(p):
-    if len(p) != 4:
-        _bad_length('DOOR_STATE', len(p), '4')
-    v = unpack_from('<BBH', p, 0)
-    return {'position': v[0], 'cause': v[1], 'pulse_us': v[2]}
-
-
-def _enc_tray_state(d):
-    v0 = d['selected']
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('TRAY_STATE', 'selected', v0, 0, 255)
-    v1 = d['tray']
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('TRAY_STATE', 'tray', v1, 0, 255)
-    v2 = d['motion']
-    if isinstance(v2, str):
-        v2 = _enum_value('TRAY_STATE', 'motion', 'TrayMotion', v2)
-    if not isinstance(v2, int) or not 0 <= v2 <= 255:
-        _bad_value('TRAY_STATE', 'motion', v2, 0, 255)
-    v3 = d['cause']
-    if isinstance(v3, str):
-        v3 = _enum_value('TRAY_STATE', 'cause', 'Cause', v3)
-    if not isinstance(v3, int) or not 0 <= v3 <= 255:
-        _bad_value('TRAY_STATE', 'cause', v3, 0, 255)
-    return pack('<BBBB', v0, v1, v2, v3)
-
-
-def _dec_tray_state(p):
-    if len(p) != 4:
-        _bad_length('TRAY_STATE', len(p), '4')
-    v = unpack_from('<BBBB', p, 0)
-    return {'selected': v[0], 'tray': v[1], 'motion': v[2], 'cause': v[3]}
-
-
-def _enc_lift_state(d):
-    v0 = d['motion']
-    if isinstance(v0, str):
-        v0 = _enum_value('LIFT_STATE', 'motion', 'LiftMotion', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('LIFT_STATE', 'motion', v0, 0, 255)
-    v1 = d['limits']
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('LIFT_STATE', 'limits', v1, 0, 255)
-    v2 = d['cause']
-    if isinstance(v2, str):
-        v2 = _enum_value('LIFT_STATE', 'cause', 'Cause', v2)
-    if not isinstance(v2, int) or not 0 <= v2 <= 255:
-        _bad_value('LIFT_STATE', 'cause', v2, 0, 255)
-    return pack('<BBB', v0, v1, v2)
-
-
-def _dec_lift_state(p):
-    if len(p) != 3:
-        _bad_length('LIFT_STATE', len(p), '3')
-    v = unpack_from('<BBB', p, 0)
-    return {'motion': v[0], 'limits': v[1], 'cause': v[2]}
-
-
-def _enc_nightstand_state(d):
-    v0 = d['door']
-    if isinstance(v0, str):
-        v0 = _enum_value('NIGHTSTAND_STATE', 'door', 'DoorPosition', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('NIGHTSTAND_STATE', 'door', v0, 0, 255)
-    v1 = d['selected_tray']
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('NIGHTSTAND_STATE', 'selected_tray', v1, 0, 255)
-    v2 = d['tray_motions']
-    if not isinstance(v2, int) or not 0 <= v2 <= 255:
-        _bad_value('NIGHTSTAND_STATE', 'tray_motions', v2, 0, 255)
-    v3 = d['lift']
-    if isinstance(v3, str):
-        v3 = _enum_value('NIGHTSTAND_STATE', 'lift', 'LiftMotion', v3)
-    if not isinstance(v3, int) or not 0 <= v3 <= 255:
-        _bad_value('NIGHTSTAND_STATE', 'lift', v3, 0, 255)
-    v4 = d['limits']
-    if not isinstance(v4, int) or not 0 <= v4 <= 255:
-        _bad_value('NIGHTSTAND_STATE', 'limits', v4, 0, 255)
-    v5 = d['light']
-    if isinstance(v5, str):
-        v5 = _enum_value('NIGHTSTAND_STATE', 'light', 'LightPattern', v5)
-    if not isinstance(v5, int) or not 0 <= v5 <= 255:
-        _bad_value('NIGHTSTAND_STATE', 'light', v5, 0, 255)
-    v6 = d['nunchuck_present']
-    if not isinstance(v6, int) or not 0 <= v6 <= 255:
-        _bad_value('NIGHTSTAND_STATE', 'nunchuck_present', v6, 0, 255)
-    v7 = d['ir_distance_mm']
-    if not isinstance(v7, int) or not 0 <= v7 <= 65535:
-        _bad_value('NIGHTSTAND_STATE', 'ir_distance_mm', v7, 0, 65535)
-    return pack('<BBBBBBBH', v0, v1, v2, v3, v4, v5, v6, v7)
-
-
-def _dec_nightstand_state(p):
-    if len(p) != 9:
-        _bad_length('NIGHTSTAND_STATE', len(p), '9')
-    v = unpack_from('<BBBBBBBH', p, 0)
-    return {'door': v[0], 'selected_tray': v[1], 'tray_motions': v[2], 'lift': v[3], 'limits': v[4], 'light': v[5], 'nunchuck_present': v[6], 'ir_distance_mm': v[7]}
-
-
-def _enc_door_cmd(d):
-    v0 = d['action']
-    if isinstance(v0, str):
-        v0 = _enum_value('DOOR_CMD', 'action', 'DoorAction', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('DOOR_CMD', 'action', v0, 0, 255)
-    return pack('<B', v0)
-
-
-def _dec_door_cmd(p):
-    if len(p) != 1:
-        _bad_length('DOOR_CMD', len(p), '1')
-    v = unpack_from('<B', p, 0)
-    return {'action': v[0]}
-
-
-def _enc_tray_cmd(d):
-    v0 = d['tray']
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('TRAY_CMD', 'tray', v0, 0, 255)
-    v1 = d['motion']
-    if isinstance(v1, str):
-        v1 = _enum_value('TRAY_CMD', 'motion', 'TrayMotion', v1)
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('TRAY_CMD', 'motion', v1, 0, 255)
-    v2 = d['duration_ms']
-    if not isinstance(v2, int) or not 0 <= v2 <= 65535:
-        _bad_value('TRAY_CMD', 'duration_ms', v2, 0, 65535)
-    return pack('<BBH', v0, v1, v2)
-
-
-def _dec_tray_cmd(p):
-    if len(p) != 4:
-        _bad_length('TRAY_CMD', len(p), '4')
-    v = unpack_from('<BBH', p, 0)
-    return {'tray': v[0], 'motion': v[1], 'duration_ms': v[2]}
-
-
-def _enc_tray_select(d):
-    v0 = d['tray']
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('TRAY_SELECT', 'tray', v0, 0, 255)
-    return pack('<B', v0)
-
-
-def _dec_tray_select(p):
-    if len(p) != 1:
-        _bad_length('TRAY_SELECT', len(p), '1')
-    v = unpack_from('<B', p, 0)
-    return {'tray': v[0]}
-
-
-def _enc_lift_cmd(d):
-    v0 = d['motion']
-    if isinstance(v0, str):
-        v0 = _enum_value('LIFT_CMD', 'motion', 'LiftMotion', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('LIFT_CMD', 'motion', v0, 0, 255)
-    v1 = d['duration_ms']
-    if not isinstance(v1, int) or not 0 <= v1 <= 65535:
-        _bad_value('LIFT_CMD', 'duration_ms', v1, 0, 65535)
-    return pack('<BH', v0, v1)
-
-
-def _dec_lift_cmd(p):
-    if len(p) != 3:
-        _bad_length('LIFT_CMD', len(p), '3')
-    v = unpack_from('<BH', p, 0)
-    return {'motion': v[0], 'duration_ms': v[1]}
-
-
-def _enc_light_cmd(d):
-    v0 = d['pattern']
-    if isinstance(v0, str):
-        v0 = _enum_value('LIGHT_CMD', 'pattern', 'LightPattern', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('LIGHT_CMD', 'pattern', v0, 0, 255)
-    v1 = d['brightness']
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('LIGHT_CMD', 'brightness', v1, 0, 255)
-    return pack('<BB', v0, v1)
-
-
-def _dec_light_cmd(p):
-    if len(p) != 2:
-        _bad_length('LIGHT_CMD', len(p), '2')
-    v = unpack_from('<BB', p, 0)
-    return {'pattern': v[0], 'brightness': v[1]}
-
-
-def _enc_state_req(d):
-    return b''
-
-
-def _dec_state_req(p):
-    if len(p) != 0:
-        _bad_length('STATE_REQ', len(p), '0')
-    return {}
-
-
-def _enc_load_sample(d):
-    v0 = d['t_us']
-    if not isinstance(v0, int) or not 0 <= v0 <= 4294967295:
-        _bad_value('LOAD_SAMPLE', 't_us', v0, 0, 4294967295)
-    a1 = d['loads']
-    if not isinstance(a1, (list, tuple)) or len(a1) != 4:
-        _bad_count('LOAD_SAMPLE', 'loads', a1, 4, 4)
-    v1_0 = a1[0]
-    if not isinstance(v1_0, int) or not -2147483648 <= v1_0 <= 2147483647:
-        _bad_value('LOAD_SAMPLE', 'loads[0]', v1_0, -2147483648, 2147483647)
-    v1_1 = a1[1]
-    if not isinstance(v1_1, int) or not -2147483648 <= v1_1 <= 2147483647:
-        _bad_value('LOAD_SAMPLE', 'loads[1]', v1_1, -2147483648, 2147483647)
-    v1_2 = a1[2]
-    if not isinstance(v1_2, int) or not -2147483648 <= v1_2 <= 2147483647:
-        _bad_value('LOAD_SAMPLE', 'loads[2]', v1_2, -2147483648, 2147483647)
-    v1_3 = a1[3]
-    if not isinstance(v1_3, int) or not -2147483648 <= v1_3 <= 2147483647:
-        _bad_value('LOAD_SAMPLE', 'loads[3]', v1_3, -2147483648, 2147483647)
-    v2 = d['status']
-    if not isinstance(v2, int) or not 0 <= v2 <= 255:
-        _bad_value('LOAD_SAMPLE', 'status', v2, 0, 255)
-    return pack('<I4iB', v0, v1_0, v1_1, v1_2, v1_3, v2)
-
-
-def _dec_load_sample(p):
-    if len(p) != 21:
-        _bad_length('LOAD_SAMPLE', len(p), '21')
-    v = unpack_from('<I4iB', p, 0)
-    return {'t_us': v[0], 'loads': list(v[1:5]), 'status': v[5]}
-
-
-def _enc_robot_pose(d):
-    v0 = d['t_ms']
-    if not isinstance(v0, int) or not 0 <= v0 <= 4294967295:
-        _bad_value('ROBOT_POSE', 't_ms', v0, 0, 4294967295)
-    v1 = d['x_mm']
-    if not isinstance(v1, int) or not -32768 <= v1 <= 32767:
-        _bad_value('ROBOT_POSE', 'x_mm', v1, -32768, 32767)
-    v2 = d['y_mm']
-    if not isinstance(v2, int) or not -32768 <= v2 <= 32767:
-        _bad_value('ROBOT_POSE', 'y_mm', v2, -32768, 32767)
-    v3 = d['theta_mrad']
-    if not isinstance(v3, int) or not -32768 <= v3 <= 32767:
-        _bad_value('ROBOT_POSE', 'theta_mrad', v3, -32768, 32767)
-    v4 = d['v_mm_s']
-    if not isinstance(v4, int) or not -32768 <= v4 <= 32767:
-        _bad_value('ROBOT_POSE', 'v_mm_s', v4, -32768, 32767)
-    v5 = d['w_mrad_s']
-    if not isinstance(v5, int) or not -32768 <= v5 <= 32767:
-        _bad_value('ROBOT_POSE', 'w_mrad_s', v5, -32768, 32767)
-    v6 = d['path_id']
-    if not isinstance(v6, int) or not 0 <= v6 <= 65535:
-        _bad_value('ROBOT_POSE', 'path_id', v6, 0, 65535)
-    v7 = d['waypoint']
-    if not isinstance(v7, int) or not 0 <= v7 <= 255:
-        _bad_value('ROBOT_POSE', 'waypoint', v7, 0, 255)
-    v8 = d['flags']
-    if not isinstance(v8, int) or not 0 <= v8 <= 255:
-        _bad_value('ROBOT_POSE', 'flags', v8, 0, 255)
-    return pack('<IhhhhhHBB', v0, v1, v2, v3, v4, v5, v6, v7, v8)
-
-
-def _dec_robot_pose(p):
-    if len(p) != 18:
-        _bad_length('ROBOT_POSE', len(p), '18')
-    v = unpack_from('<IhhhhhHBB', p, 0)
-    return {'t_ms': v[0], 'x_mm': v[1], 'y_mm': v[2], 'theta_mrad': v[3], 'v_mm_s': v[4], 'w_mrad_s': v[5], 'path_id': v[6], 'waypoint': v[7], 'flags': v[8]}
-
-
-def _enc_pose_fix(d):
-    v0 = d['t_ms']
-    if not isinstance(v0, int) or not 0 <= v0 <= 4294967295:
-        _bad_value('POSE_FIX', 't_ms', v0, 0, 4294967295)
-    v1 = d['x_mm']
-    if not isinstance(v1, int) or not -32768 <= v1 <= 32767:
-        _bad_value('POSE_FIX', 'x_mm', v1, -32768, 32767)
-    v2 = d['y_mm']
-    if not isinstance(v2, int) or not -32768 <= v2 <= 32767:
-        _bad_value('POSE_FIX', 'y_mm', v2, -32768, 32767)
-    v3 = d['theta_mrad']
-    if not isinstance(v3, int) or not -32768 <= v3 <= 32767:
-        _bad_value('POSE_FIX', 'theta_mrad', v3, -32768, 32767)
-    v4 = d['confidence']
-    if not isinstance(v4, int) or not 0 <= v4 <= 255:
-        _bad_value('POSE_FIX', 'confidence', v4, 0, 255)
-    return pack('<IhhhB', v0, v1, v2, v3, v4)
-
-
-def _dec_pose_fix(p):
-    if len(p) != 11:
-        _bad_length('POSE_FIX', len(p), '11')
-    v = unpack_from('<IhhhB', p, 0)
-    return {'t_ms': v[0], 'x_mm': v[1], 'y_mm': v[2], 'theta_mrad': v[3], 'confidence': v[4]}
-
-
-def _enc_path_chunk(d):
-    v0 = d['path_id']
-    if not isinstance(v0, int) or not 0 <= v0 <= 65535:
-        _bad_value('PATH_CHUNK', 'path_id', v0, 0, 65535)
-    v1 = d['index']
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('PATH_CHUNK', 'index', v1, 0, 255)
-    head = pack('<HB', v0, v1)
-    items = d['points']
-    if not isinstance(items, (list, tuple)) or len(items) > 13:
-        _bad_count('PATH_CHUNK', 'points', items, 0, 13)
-    out = [head, bytes((len(items),))]
-    for it in items:
-        m0 = it['x_mm']
-        if not isinstance(m0, int) or not -32768 <= m0 <= 32767:
-            _bad_value('PATH_CHUNK', 'points[].x_mm', m0, -32768, 32767)
-        m1 = it['y_mm']
-        if not isinstance(m1, int) or not -32768 <= m1 <= 32767:
-            _bad_value('PATH_CHUNK', 'points[].y_mm', m1, -32768, 32767)
-        out.append(pack('<hh', m0, m1))
-    return b''.join(out)
-
-
-def _dec_path_chunk(p):
-    if len(p) < 4:
-        _bad_length('PATH_CHUNK', len(p), 'at least 4')
-    v = unpack_from('<HB', p, 0)
-    n = p[3]
-    if n > 13 or len(p) != 4 + n * 4:
-        _bad_var_length('PATH_CHUNK', 'points', len(p), n, 4, 4, 13)
-    items = []
-    for i in range(4, len(p), 4):
-        t = unpack_from('<hh', p, i)
-        items.append({'x_mm': t[0], 'y_mm': t[1]})
-    return {'path_id': v[0], 'index': v[1], 'points': items}
-
-
-def _enc_path_commit(d):
-    v0 = d['path_id']
-    if not isinstance(v0, int) or not 0 <= v0 <= 65535:
-        _bad_value('PATH_COMMIT', 'path_id', v0, 0, 65535)
-    v1 = d['n_points']
-    if not isinstance(v1, int) or not 0 <= v1 <= 65535:
-        _bad_value('PATH_COMMIT', 'n_points', v1, 0, 65535)
-    v2 = d['n_chunks']
-    if not isinstance(v2, int) or not 0 <= v2 <= 255:
-        _bad_value('PATH_COMMIT', 'n_chunks', v2, 0, 255)
-    v3 = d['crc32']
-    if not isinstance(v3, int) or not 0 <= v3 <= 4294967295:
-        _bad_value('PATH_COMMIT', 'crc32', v3, 0, 4294967295)
-    v4 = d['max_speed_mm_s']
-    if not isinstance(v4, int) or not 0 <= v4 <= 65535:
-        _bad_value('PATH_COMMIT', 'max_speed_mm_s', v4, 0, 65535)
-    v5 = d['goal_theta_mrad']
-    if not isinstance(v5, int) or not -32768 <= v5 <= 32767:
-        _bad_value('PATH_COMMIT', 'goal_theta_mrad', v5, -32768, 32767)
-    v6 = d['flags']
-    if not isinstance(v6, int) or not 0 <= v6 <= 255:
-        _bad_value('PATH_COMMIT', 'flags', v6, 0, 255)
-    return pack('<HHBIHhB', v0, v1, v2, v3, v4, v5, v6)
-
-
-def _dec_path_commit(p):
-    if len(p) != 14:
-        _bad_length('PATH_COMMIT', len(p), '14')
-    v = unpack_from('<HHBIHhB', p, 0)
-    return {'path_id': v[0], 'n_points': v[1], 'n_chunks': v[2], 'crc32': v[3], 'max_speed_mm_s': v[4], 'goal_theta_mrad': v[5], 'flags': v[6]}
-
-
-def _enc_path_status(d):
-    v0 = d['path_id']
-    if not isinstance(v0, int) or not 0 <= v0 <= 65535:
-        _bad_value('PATH_STATUS', 'path_id', v0, 0, 65535)
-    v1 = d['status']
-    if isinstance(v1, str):
-        v1 = _enum_value('PATH_STATUS', 'status', 'PathStatus', v1)
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('PATH_STATUS', 'status', v1, 0, 255)
-    v2 = d['missing_chunk']
-    if not isinstance(v2, int) or not 0 <= v2 <= 255:
-        _bad_value('PATH_STATUS', 'missing_chunk', v2, 0, 255)
-    return pack('<HBB', v0, v1, v2)
-
-
-def _dec_path_status(p):
-    if len(p) != 4:
-        _bad_length('PATH_STATUS', len(p), '4')
-    v = unpack_from('<HBB', p, 0)
-    return {'path_id': v[0], 'status': v[1], 'missing_chunk': v[2]}
-
-
-def _enc_stop(d):
-    v0 = d['reason']
-    if isinstance(v0, str):
-        v0 = _enum_value('STOP', 'reason', 'StopReason', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('STOP', 'reason', v0, 0, 255)
-    return pack('<B', v0)
-
-
-def _dec_stop(p):
-    if len(p) != 1:
-        _bad_length('STOP', len(p), '1')
-    v = unpack_from('<B', p, 0)
-    return {'reason': v[0]}
-
-
-def _enc_mission_state(d):
-    v0 = d['state']
-    if isinstance(v0, str):
-        v0 = _enum_value('MISSION_STATE', 'state', 'MissionState', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('MISSION_STATE', 'state', v0, 0, 255)
-    v1 = d['path_id']
-    if not isinstance(v1, int) or not 0 <= v1 <= 65535:
-        _bad_value('MISSION_STATE', 'path_id', v1, 0, 65535)
-    v2 = d['reason']
-    if isinstance(v2, str):
-        v2 = _enum_value('MISSION_STATE', 'reason', 'StopReason', v2)
-    if not isinstance(v2, int) or not 0 <= v2 <= 255:
-        _bad_value('MISSION_STATE', 'reason', v2, 0, 255)
-    return pack('<BHB', v0, v1, v2)
-
-
-def _dec_mission_state(p):
-    if len(p) != 4:
-        _bad_length('MISSION_STATE', len(p), '4')
-    v = unpack_from('<BHB', p, 0)
-    return {'state': v[0], 'path_id': v[1], 'reason': v[2]}
-
-
-def _enc_nightstand_event(d):
-    v0 = d['event']
-    if isinstance(v0, str):
-        v0 = _enum_value('NIGHTSTAND_EVENT', 'event', 'NightstandEvent', v0)
-    if not isinstance(v0, int) or not 0 <= v0 <= 255:
-        _bad_value('NIGHTSTAND_EVENT', 'event', v0, 0, 255)
-    v1 = d['value']
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('NIGHTSTAND_EVENT', 'value', v1, 0, 255)
-    v2 = d['cause']
-    if isinstance(v2, str):
-        v2 = _enum_value('NIGHTSTAND_EVENT', 'cause', 'Cause', v2)
-    if not isinstance(v2, int) or not 0 <= v2 <= 255:
-        _bad_value('NIGHTSTAND_EVENT', 'cause', v2, 0, 255)
-    return pack('<BBB', v0, v1, v2)
-
-
-def _dec_nightstand_event(p):
-    if len(p) != 3:
-        _bad_length('NIGHTSTAND_EVENT', len(p), '3')
-    v = unpack_from('<BBB', p, 0)
-    return {'event': v[0], 'value': v[1], 'cause': v[2]}
-
-
-def _enc_heartbeat(d):
-    v0 = d['t_ms']
-    if not isinstance(v0, int) or not 0 <= v0 <= 4294967295:
-        _bad_value('HEARTBEAT', 't_ms', v0, 0, 4294967295)
-    v1 = d['mission']
-    if isinstance(v1, str):
-        v1 = _enum_value('HEARTBEAT', 'mission', 'MissionState', v1)
-    if not isinstance(v1, int) or not 0 <= v1 <= 255:
-        _bad_value('HEARTBEAT', 'mission', v1, 0, 255)
-    return pack('<IB', v0, v1)
-
-
-def _dec_heartbeat(p):
-    if len(p) != 5:
-        _bad_length('HEARTBEAT', len(p), '5')
-    v = unpack_from('<IB', p, 0)
-    return {'t_ms': v[0], 'mission': v[1]}
-
-
-def _enc_person(d):
-    v0 = d['t_ms']
-    if not isinstance(v0, int) or not 0 <= v0 <= 4294967295:
-        _bad_value('PERSON', 't_ms', v0, 0, 4294967295)
-    v1 = d['x_mm']
-    if not isinstance(v1, int) or not -32768 <= v1 <= 32767:
-        _bad_value('PERSON', 'x_mm', v1, -32768, 32767)
-    v2 = d['y_mm']
-    if not isinstance(v2, int) or not -32768 <= v2 <= 32767:
-        _bad_value('PERSON', 'y_mm', v2, -32768, 32767)
-    v3 = d['flags']
-    if not isinstance(v3, int) or not 0 <= v3 <= 255:
-        _bad_value('PERSON', 'flags', v3, 0, 255)
-    return pack('<IhhB', v0, v1, v2, v3)
-
-
-def _dec_person(p):
-    if len(p) != 9:
-        _bad_length('PERSON', len(p), '9')
-    v = unpack_from('<IhhB', p, 0)
-    return {'t_ms': v[0], 'x_mm': v[1], 'y_mm': v[2], 'flags': v[3]}
-
-
-_ENC = {0x01: _enc_hello_req, 0x02: _enc_hello, 0x03: _enc_ack, 0x04: _enc_ping, 0x05: _enc_pong, 0x06: _enc_stats_req, 0x07: _enc_stats, 0x08: _enc_fault, 0x09: _enc_log, 0x0A: _enc_config_set, 0x0B: _enc_config_get, 0x0C: _enc_config_value, 0x0D: _enc_config_save, 0x0E: _enc_reboot, 0x20: _enc_nunchuck_state, 0x21: _enc_ir_range, 0x22: _enc_door_state, 0x23: _enc_tray_state, 0x24: _enc_lift_state, 0x25: _enc_nightstand_state, 0x30: _enc_door_cmd, 0x31: _enc_tray_cmd, 0x32: _enc_tray_select, 0x33: _enc_lift_cmd, 0x34: _enc_light_cmd, 0x35: _enc_state_req, 0x40: _enc_load_sample, 0x60: _enc_robot_pose, 0x61: _enc_pose_fix, 0x62: _enc_path_chunk, 0x63: _enc_path_commit, 0x64: _enc_path_status, 0x65: _enc_stop, 0x66: _enc_mission_state, 0x67: _enc_nightstand_event, 0x68: _enc_heartbeat, 0x69: _enc_person}
-_DEC = {0x01: _dec_hello_req, 0x02: _dec_hello, 0x03: _dec_ack, 0x04: _dec_ping, 0x05: _dec_pong, 0x06: _dec_stats_req, 0x07: _dec_stats, 0x08: _dec_fault, 0x09: _dec_log, 0x0A: _dec_config_set, 0x0B: _dec_config_get, 0x0C: _dec_config_value, 0x0D: _dec_config_save, 0x0E: _dec_reboot, 0x20: _dec_nunchuck_state, 0x21: _dec_ir_range, 0x22: _dec_door_state, 0x23: _dec_tray_state, 0x24: _dec_lift_state, 0x25: _dec_nightstand_state, 0x30: _dec_door_cmd, 0x31: _dec_tray_cmd, 0x32: _dec_tray_select, 0x33: _dec_lift_cmd, 0x34: _dec_light_cmd, 0x35: _dec_state_req, 0x40: _dec_load_sample, 0x60: _dec_robot_pose, 0x61: _dec_pose_fix, 0x62: _dec_path_chunk, 0x63: _dec_path_commit, 0x64: _dec_path_status, 0x65: _dec_stop, 0x66: _dec_mission_state, 0x67: _dec_nightstand_event, 0x68: _dec_heartbeat, 0x69: _dec_person}
 
 def _bad_value(msg, field, value, lo, hi):
     raise FieldValueError("%s.%s = %r: must be an integer in %d..%d" % (msg, field, value, lo, hi))
@@ -1150,11 +319,145 @@ def message_name(msg_id):
     return name
 
 
+_NONE = {}  # ENUM_FIELDS of a message without enum fields
+
+
+def _label(field, k):
+    """The field's name in an error: k is None (scalar), an index (array), '' (a list item) or a
+    member name (a list item's member)."""
+    if k is None:
+        return field
+    if k == "":
+        return field + "[]"
+    if isinstance(k, int):
+        return "%s[%d]" % (field, k)
+    return "%s[].%s" % (field, k)
+
+
+def _int(msg, field, k, c, enum, v):
+    """v checked against struct char c's range (an enum member may be given by name)."""
+    if enum is not None and isinstance(v, str):
+        v = _enum_value(msg, _label(field, k), enum, v)
+    lo, hi = _RANGE[c]
+    if not isinstance(v, int) or not lo <= v <= hi:
+        _bad_value(msg, _label(field, k), v, lo, hi)
+    return v
+
+
+def _encode(i, d):
+    """Payload bytes of message i from a dict of field values, every field checked.  One code for
+    every message, driven by the catalog's tables (_LAYOUT, FIELDS, ENUM_FIELDS, MAX_LEN, _ITEMS):
+    a function per message would cost a board's heap several times as much."""
+    msg = NAMES[i]
+    layout = _LAYOUT[i]
+    names = FIELDS[i]
+    enums = ENUM_FIELDS.get(i, _NONE)
+    args = []
+    f = n = 0
+    for c in layout[1:]:
+        if c == "|":
+            break
+        if "0" <= c <= "9":
+            n = n * 10 + ord(c) - 48
+            continue
+        name = names[f]
+        f += 1
+        v = d[name]
+        if not n:
+            args.append(_int(msg, name, None, c, enums.get(name), v))
+            continue
+        if not isinstance(v, (list, tuple)) or len(v) != n:
+            _bad_count(msg, name, v, n, n)
+        for k in range(n):
+            args.append(_int(msg, name, k, c, enums.get(name), v[k]))
+        n = 0
+    bar = layout.find("|")
+    head = pack(layout if bar < 0 else layout[:bar], *args)
+    if bar < 0:
+        return head
+    name = names[f]
+    most = MAX_LEN[i][name]
+    ifmt = layout[bar + 1 :]
+    if ifmt == "s":  # UTF-8 text
+        s = d[name]
+        if not isinstance(s, str):
+            _bad_type(msg, name, s, "str")
+        b = s.encode()
+        if len(b) > most:
+            _bad_count(msg, name, b, 0, most)
+        return head + bytes((len(b),)) + b
+    items = d[name]
+    if not isinstance(items, (list, tuple)) or len(items) > most:
+        _bad_count(msg, name, items, 0, most)
+    out = [head, bytes((len(items),))]
+    members = _ITEMS.get(i)
+    for it in items:
+        if members is None:  # bare scalars
+            out.append(pack(ifmt, _int(msg, name, "", ifmt[1], enums.get(name), it)))
+        else:
+            vals = [_int(msg, name, m[0], ifmt[1 + j], m[1], it[m[0]])
+                    for j, m in enumerate(members)]  # fmt: skip
+            out.append(pack(ifmt, *vals))
+    return b"".join(out)
+
+
+def _decode(i, p):
+    """Dict of field values of message i from a payload whose length is checked first."""
+    msg = NAMES[i]
+    layout = _LAYOUT[i]
+    names = FIELDS[i]
+    bar = layout.find("|")
+    fmt = layout if bar < 0 else layout[:bar]
+    size = calcsize(fmt)
+    if bar < 0:
+        if len(p) != size:
+            _bad_length(msg, len(p), str(size))
+    elif len(p) < size + 1:
+        _bad_length(msg, len(p), "at least %d" % (size + 1))
+    out = {}
+    v = unpack_from(fmt, p, 0)
+    f = k = n = 0
+    for c in fmt[1:]:
+        if "0" <= c <= "9":
+            n = n * 10 + ord(c) - 48
+            continue
+        if n:
+            out[names[f]] = list(v[k : k + n])
+            k += n
+            n = 0
+        else:
+            out[names[f]] = v[k]
+            k += 1
+        f += 1
+    if bar < 0:
+        return out
+    name = names[f]
+    most = MAX_LEN[i][name]
+    ifmt = layout[bar + 1 :]
+    isize = 1 if ifmt == "s" else calcsize(ifmt)
+    n = p[size]
+    if n > most or len(p) != size + 1 + n * isize:
+        _bad_var_length(msg, name, len(p), n, size + 1, isize, most)
+    if ifmt == "s":
+        out[name] = _text(msg, name, p[size + 1 :])
+        return out
+    members = _ITEMS.get(i)
+    items = []
+    for j in range(size + 1, len(p), isize):
+        t = unpack_from(ifmt, p, j)
+        if members is None:
+            items.append(t[0])
+        else:
+            items.append({m[0]: t[x] for x, m in enumerate(members)})
+    out[name] = items
+    return out
+
+
 def encode(msg, fields=None):
     """Payload bytes of message `msg` (id or name) from a dict of field values."""
     i = message_id(msg)
     try:
-        return _ENC[i](fields or {})
+        return _encode(i, fields or {})
     except KeyError as e:
         raise FieldValueError("%s: missing field %s" % (NAMES[i], e))
     except TypeError as e:
@@ -1163,10 +466,9 @@ def encode(msg, fields=None):
 
 def decode(msg_id, payload):
     """Dict of field values of message `msg_id` from its payload bytes."""
-    f = _DEC.get(msg_id)
-    if f is None:
+    if msg_id not in _LAYOUT:
         raise UnknownMessageError("no message with id 0x%02x in the catalog" % msg_id)
-    return f(payload)
+    return _decode(msg_id, payload)
 
 
 def enum_name(enum, value):
