@@ -735,3 +735,15 @@ def test_micropython_vectors(tmp_path):
     json.dumps(vectors)  # plain JSON only
     stdout = run_micropython_vectors(MPY_SCRIPT, vectors, tmp_path)
     assert stdout.strip().splitlines()[-1] == f"OK {len(vectors)}"
+
+
+def test_decoded_sip_keys_are_the_layout_in_wire_order():
+    # decode_sip spells its keys out in one dict literal (one allocation per SIP on a board):
+    # they must stay the layout's names, in wire order, with only the groups present.
+    pk = p2os.encode_sip({"type": 0x32, "xpos": 1, "ypos": 2, "thpos": 3, "battery_x10": 120})
+    fields = p2os.decode_packet(pk, "server").fields
+    present = list(fields["optional"])
+    assert list(fields) == ["type", *p2os._BASE_NAMES, "sonars", *present, "optional"]
+    assert present == list(p2os.OPTIONAL_FIELDS[: len(present)]) and len(present) == 9
+    short = p2os.decode_sip(p2os.parse_packet(pk)[: p2os.SIP_MIN_LEN]).fields
+    assert list(short) == ["type", *p2os._BASE_NAMES, "sonars", "optional"]

@@ -20,6 +20,7 @@ the SYNC2 identification reply, other robot packets).
 """
 
 import struct
+from array import array
 
 from .errors import P2OSError
 from .stream import Decoded, DecoderStats
@@ -194,6 +195,8 @@ _GROUPS = (
 STANDARD_GROUPS = 5  # grip_state .. fault_flags
 _GROUP_SIZES = tuple(struct.calcsize(g[0]) for g in _GROUPS)
 OPTIONAL_FIELDS = tuple(name for g in _GROUPS for name in g[1])
+# The keys decode_sip's dict literal holds room for (the standard groups' and "optional").
+_SIP_ROOM = ("optional",) + OPTIONAL_FIELDS[:9]
 
 _RANGES = {
     "B": (0, 0xFF),
@@ -542,13 +545,18 @@ def decode_sip(data, raw=None):
         raise P2OSError(
             f"SIP too short: {n} bytes, the fixed fields (type .. sonar count) need {SIP_MIN_LEN}"
         )
-    values = struct.unpack_from(_BASE_FMT, data, 1)
-    fields = {"type": data[0]}
-    for i, name in enumerate(_BASE_NAMES):
-        fields[name] = values[i]
-    fields["xpos"] &= 0x7FFF
-    fields["ypos"] &= 0x7FFF
-    count = values[-1]
+    v = struct.unpack_from(_BASE_FMT, data, 1)
+    # One literal, its table sized once, rather than a key at a time: a dict grown to 22 keys is
+    # rebuilt four times, for every SIP (10 a second) on a robot board.  The keys after "sonars"
+    # only hold room: deleted at once, they are set again below if present, in wire order.
+    fields = {"type": data[0], "xpos": v[0] & 0x7FFF, "ypos": v[1] & 0x7FFF, "thpos": v[2],
+              "lvel": v[3], "rvel": v[4], "battery": v[5], "stall_bumpers": v[6],
+              "control": v[7], "flags": v[8], "compass": v[9], "sonars": None, "optional": None,
+              "grip_state": 0, "anport": 0, "analog": 0, "digin": 0, "digout": 0,
+              "battery_x10": 0, "charge_state": 0, "rotvel": 0, "fault_flags": 0}  # fmt: skip
+    for name in _SIP_ROOM:
+        del fields[name]
+    count = v[-1]
     off = SIP_MIN_LEN
     if n - off < count * _SONAR_LEN:
         raise P2OSError(
@@ -751,11 +759,17 @@ class P2OSDecoder:
         self.direction = direction
         self.max_count = _check_int("max_count", max_count, 3, 255)
         self.stats = DecoderStats()
-        self._buf = bytearray()
+        # Fixed buffers, allocated once (a robot board's heap must not be cut up per SIP): the
+        # held-back partial packet (< 3 + max_count bytes) and as much new input again; a longer
+        # chunk is taken in pieces.  _n bytes of _buf are in use.
+        self._cap = 2 * (3 + self.max_count)
+        self._buf = bytearray(self._cap)
+        self._n = 0
         # Running word sums of _buf for O(1) checksums of any candidate (linear worst case):
         # _hi[i] weights even positions by 256 and odd ones by 1; _lo the other way round.
-        self._hi = [0]
-        self._lo = [0]
+        zeros = bytes(2 * (self._cap + 1))  # both Pythons: a bytes initializer is the raw items
+        self._hi = array("H", zeros)
+        self._lo = array("H", zeros)
         self._in_garbage = False
 
     def _garbage(self, nbytes):
@@ -765,21 +779,25 @@ class P2OSDecoder:
             self.stats.drop("garbage", nbytes)
             self._in_garbage = True
 
-    def _append(self, chunk):
-        hi, lo = self._hi, self._lo
-        h, w = hi[-1], lo[-1]
-        odd = len(self._buf) & 1
-        for b in chunk:
+    def _append(self, chunk, k, take):
+        """chunk[k:k + take] onto the buffer (which has room), the running sums with it."""
+        buf, hi, lo, n = self._buf, self._hi, self._lo, self._n
+        h, w = hi[n], lo[n]
+        odd = n & 1
+        for x in range(k, k + take):
+            b = chunk[x]
             if odd:
                 h = (h + b) & 0xFFFF
                 w = (w + (b << 8)) & 0xFFFF
             else:
                 h = (h + (b << 8)) & 0xFFFF
                 w = (w + b) & 0xFFFF
-            hi.append(h)
-            lo.append(w)
+            buf[n] = b
+            n += 1
+            hi[n] = h
+            lo[n] = w
             odd ^= 1
-        self._buf += chunk
+        self._n = n
 
     def _checksum_at(self, start, n):
         """checksum(self._buf[start:start + n]) from the running sums."""
@@ -791,14 +809,28 @@ class P2OSDecoder:
         return c
 
     def feed(self, chunk):
-        self._append(_as_bytes(chunk, "chunk"))
-        buf = self._buf
-        n = len(buf)
-        i = 0
+        if not isinstance(chunk, (bytes, bytearray, memoryview)):
+            _as_bytes(chunk, "chunk")  # the one-line error
         out = []
+        k, total = 0, len(chunk)
+        while True:
+            take = min(total - k, self._cap - self._n)  # > 0 until the chunk is in: see _scan
+            if take:
+                self._append(chunk, k, take)
+                k += take
+            self._scan(out)
+            if k >= total:
+                return out
+
+    def _scan(self, out):
+        """Decode what the buffer holds into out; keep only the undecided tail (at most one
+        partial packet, so at least half the buffer is free again)."""
+        buf = self._buf
+        n = self._n
+        i = 0
         while i < n:
             if buf[i] != 0xFA or (i + 1 < n and buf[i + 1] != 0xFB):
-                j = buf.find(HEADER, i + 1)
+                j = buf.find(HEADER, i + 1, n)
                 if j < 0:
                     # Keep a trailing FA: it may be the first half of the next header.
                     j = n - 1 if buf[n - 1] == 0xFA else n
@@ -830,20 +862,22 @@ class P2OSDecoder:
             self.stats.frames += 1
             out.append(decoded)
             i = end
-        # Keep only the undecided tail (at most one partial packet): a fresh copy, since
-        # MicroPython cannot delete a slice of a bytearray in place.
-        if i:
-            self._buf = bytearray(buf[i:])
-            hi, lo = self._hi[i:], self._lo[i:]
-            if i & 1:  # the kept bytes start at an odd position: parities swap
-                hi, lo = lo, hi
-            self._hi, self._lo = hi, lo
-        return out
+        if i:  # move the tail to the front in place (no new buffers)
+            hi, lo = self._hi, self._lo
+            t = n - i
+            for x in range(t):
+                buf[x] = buf[i + x]
+            for x in range(t + 1):
+                hi[x] = hi[i + x]
+                lo[x] = lo[i + x]
+            if i & 1:  # the kept bytes started at an odd position: parities swap
+                self._hi, self._lo = lo, hi
+            self._n = t
 
     @property
     def pending(self):
         """Bytes held back waiting for the rest of a packet."""
-        return len(self._buf)
+        return self._n
 
     def flush(self):
         """End of stream (or an idle line): give up on the packet being waited for.
@@ -853,12 +887,11 @@ class P2OSDecoder:
         behind a bogus count (garbage FA FB c, or a truncated packet) are still returned.
         """
         out = []
-        while self._buf:
-            head = 2 if len(self._buf) >= 2 else 1
+        while self._n:
+            head = 2 if self._n >= 2 else 1
             self.stats.drop("truncated", head)
-            rest = self._buf[head:]
-            self._buf = bytearray()
-            self._hi, self._lo = [0], [0]
+            rest = bytes(self._buf[head : self._n])
+            self._n = 0
             self._in_garbage = False
             out.extend(self.feed(rest))
         return out
