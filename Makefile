@@ -42,7 +42,7 @@ soak: $(STAMP)
 SCENARIO ?= demo
 BACKEND  ?= python
 ROBOT    ?= cpython
-ROBOT_HEAP ?= 352K
+ROBOT_HEAP ?= 336K
 demo: $(STAMP)
 ifeq ($(BACKEND),avr)
 	$(MAKE) -s -C firmware images

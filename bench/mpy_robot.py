@@ -5,9 +5,10 @@
   the compiler's heap on import).
 - Heap kept and bytes allocated by importing the core, .mpy vs .py.
 - Bytes allocated per SIP by BaseSession (feed + events + poll), next to the P2OS decoder's share.
-- The robot gateway's main loop (host/robot/mpy_main.py): the smallest heap its modules load in,
-  imported largest first with a collection after each (what mpy_main does), next to the same
-  modules imported in their natural order (the baseline), and what stays allocated.
+- The robot gateway's main loop (host/robot/mpy_main.py): the smallest heap its modules load in
+  from the .mpy tree, imported largest first with a collection after each (what mpy_main does),
+  next to the same modules imported in their natural order and to the .py sources compiled on
+  the device (the baselines), what stays allocated, and each module's share of it.
 """
 
 from __future__ import annotations
@@ -46,38 +47,67 @@ def smallest_heap_kb(path: Path, script: str, lo: int = 16, hi: int = 4096) -> i
 
 
 ORDERED = "from host.robot import mpy_main as m; m.load_cores()"
+# What each of mpy_main's CORES adds to the heap kept, in its import order (a module's share
+# includes the submodules it is first to import).
+PER_MODULE = (
+    "import gc; from host.robot import mpy_main as m; gc.collect(); a = gc.mem_alloc()\n"
+    "for n in m.CORES:\n"
+    "    __import__(n); gc.collect(); b = gc.mem_alloc(); print(n, b - a); a = b"
+)
 NATURAL = "import host.robot.mpy_gateway"
 
 
-def _code(heap_kb: int, code: str) -> subprocess.CompletedProcess:
+def _code(
+    heap_kb: int, code: str, cwd: Path = mpy_build.DEFAULT_OUT
+) -> subprocess.CompletedProcess:
+    # `-c` puts the current directory first on the import path: run in the tree, the .mpy
+    # bytecode is imported; run in the repository, the .py sources are, compiled on the device
+    # (what `-m host.robot.mpy_main` started there did: the baseline below).
     env = dict(os.environ, MICROPYPATH=str(mpy_build.DEFAULT_OUT))
-    return subprocess.run([str(EXE), "-X", f"heapsize={heap_kb}K", "-c", code], cwd=ROOT, env=env,
+    return subprocess.run([str(EXE), "-X", f"heapsize={heap_kb}K", "-c", code], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=120)  # fmt: skip
 
 
-def smallest_code_heap_kb(code: str, lo: int = 64, hi: int = 2048) -> int:
+def smallest_code_heap_kb(
+    code: str, cwd: Path = mpy_build.DEFAULT_OUT, lo: int = 64, hi: int = 2048
+) -> int:
     """Bisect the smallest heap (KB, 4 KB steps) in which `micropython -c code` exits 0."""
-    if _code(hi, code).returncode != 0:
+    if _code(hi, code, cwd).returncode != 0:
         raise RuntimeError(f"{code!r} fails even with a {hi} KB heap")
     while hi - lo > 4:
         mid = (lo + hi) // 2 // 4 * 4
-        if _code(mid, code).returncode == 0:
+        if _code(mid, code, cwd).returncode == 0:
             hi = mid
         else:
             lo = mid
     return hi
 
 
+def _kept_kb(cwd: Path) -> int:
+    proc = _code(2048, ORDERED + "; import gc; gc.collect(); print(gc.mem_alloc())", cwd)
+    return int(proc.stdout) // 1024
+
+
 def gateway_heaps() -> None:
     ordered = smallest_code_heap_kb(ORDERED)
     natural = smallest_code_heap_kb(NATURAL)
-    kept = _code(2048, ORDERED + "; import gc; gc.collect(); print(gc.mem_alloc())")
+    sources = smallest_code_heap_kb(ORDERED, ROOT)
+    kept, kept_src = _kept_kb(mpy_build.DEFAULT_OUT), _kept_kb(ROOT)
     print("# the robot gateway's main loop (host/robot/mpy_main.py): its modules' import")
-    print(f"smallest heap, largest first + collections  {ordered:6d} KB")
-    print(f"smallest heap, natural order (baseline)     {natural:6d} KB   "
+    print(f"smallest heap, .mpy, largest first + collections  {ordered:6d} KB")
+    print(f"smallest heap, .mpy, natural order (baseline)     {natural:6d} KB   "
           f"({natural / ordered:.2f}x)")  # fmt: skip
-    print(f"kept after the imports                      {int(kept.stdout) // 1024:6d} KB   "
+    print(f"smallest heap, .py sources compiled (baseline)    {sources:6d} KB   "
+          f"({sources / ordered:.2f}x)")  # fmt: skip
+    print(f"kept after the imports, .mpy                      {kept:6d} KB   "
           "(target board heap: 256 KB)")  # fmt: skip
+    print(f"kept after the imports, .py sources (baseline)    {kept_src:6d} KB")
+    rows = _code(2048, PER_MODULE).stdout.split()
+    print(
+        "kept per module (.mpy), in mpy_main's import order, with the submodules it imports first:"
+    )
+    for name, kept_b in zip(rows[::2], rows[1::2], strict=True):
+        print(f"  {name:40s} {int(kept_b) / 1024:6.1f} KB")
 
 
 def main() -> None:

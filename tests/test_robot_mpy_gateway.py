@@ -29,10 +29,11 @@ from sim_devices.nightstand_board import hand_mv
 
 ROOT = Path(__file__).resolve().parent.parent
 # The heap the gateway runs in (micropython -X heapsize).  The target is 256K (an RP2350, or an
-# ESP32 without PSRAM); on this 64-bit unix port its code alone stays at 268 KB and a mission peaks
-# at 308 KB live (README, Known gaps): 352K is what it is held to here.
-HEAP = "352K"
-HEAP_BYTES = 352 * 1024
+# ESP32 without PSRAM); on this 64-bit unix port its code alone (the .mpy tree) stays at 257 KB and
+# a mission peaks at about 300 KB live, runs in 328K and not in 320K (README, Known gaps): 336K is
+# what it is held to here.
+HEAP = "336K"
+HEAP_BYTES = 336 * 1024
 
 
 class MpyRobot:
@@ -89,6 +90,7 @@ def test_door_touch_a_path_by_truth_then_sigint_stops_the_base(rig):
     home, robot, room = rig
     started = robot.events("started")[0]
     assert started["implementation"] == "micropython"
+    assert started["code"] == "mpy", "the gateway imported .py sources, not the .mpy tree"
     # the nightstand board's session runs here too: a hand at the IR sensor reaches the room
     board = home.devices["nightstand"]
     room.run_until(lambda: robot.status()["devices"]["nightstand"]["connected"], 10,
@@ -172,7 +174,8 @@ def test_a_bad_config_is_one_line_and_exit_2(tmp_path):
     mpy_build.build()
     proc = subprocess.run(
         ["env", f"MICROPYPATH={mpy_build.DEFAULT_OUT}", mpy_build.micropython_exe(), "-X",
-         f"heapsize={HEAP}", "-m", "host.robot.mpy_main", str(folder / "robot.json")],
+         f"heapsize={HEAP}", str(mpy_build.DEFAULT_OUT / mpy_build.LAUNCHER),
+         str(folder / "robot.json")],
         cwd=ROOT, capture_output=True, text=True, timeout=30,
     )  # fmt: skip
     assert proc.returncode == 2, proc.stderr

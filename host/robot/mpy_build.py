@@ -18,7 +18,11 @@ gateway's own reader), host.boards.session, and two stand-ins at the top of the 
 its source is newer than its .mpy or mpy-cross changed.
 
 `gateway_command(robot.toml, heap)` is the command line that runs the robot gateway under
-MicroPython (host/robot/mpy_main.py): the tree built, robot.json written beside the TOML.
+MicroPython (host/robot/mpy_main.py): the tree built, robot.json written beside the TOML.  It runs
+the tree's launcher script (LAUNCHER, written by build), not `-m host.robot.mpy_main`: with `-m`
+(or `-c`) MicroPython puts the current directory first on its import path, so started from the
+repository it imported the .py sources, compiled on the device, instead of the .mpy tree.  A
+script's own directory comes first instead, so the launcher imports the .mpy tree from anywhere.
 """
 
 from __future__ import annotations
@@ -51,6 +55,21 @@ CPYTHON_ONLY = frozenset(
         "host/robot/json_config.py",
     )
 )
+
+
+# The script that runs the gateway from the tree: `micropython -X heapsize=256K
+# build/mpy/nightstand_robot.py robot.json` (see the module docstring for why not `-m`).
+LAUNCHER = "nightstand_robot.py"
+_LAUNCHER_TEXT = """\
+# Written by `python -m host.robot.mpy_build`: runs the robot gateway from this .mpy tree.
+# A script's own directory is first on MicroPython's import path: the tree is imported, wherever
+# micropython is started from.
+import sys
+
+from host.robot.mpy_main import main
+
+sys.exit(main(sys.argv[1:]))
+"""
 
 
 class BuildError(RuntimeError):
@@ -125,6 +144,9 @@ def build(out: Path = DEFAULT_OUT, root: Path = ROOT) -> list[str]:
     for old in out.rglob("*.mpy"):
         if old not in keep:
             old.unlink()
+    launcher = out / LAUNCHER
+    if not launcher.exists() or launcher.read_text() != _LAUNCHER_TEXT:
+        launcher.write_text(_LAUNCHER_TEXT)
     stamp.write_text(version)
     return done
 
@@ -148,9 +170,9 @@ def gateway_command(
     from .json_config import export
 
     build(out)
-    cfg = export(config_toml)
-    return ["env", f"MICROPYPATH={out}", micropython_exe(), "-X", f"heapsize={heap}", "-m",
-            "host.robot.mpy_main", str(cfg)]  # fmt: skip
+    cfg = export(config_toml).resolve()  # relative paths in it are the config's, not the cwd's
+    return ["env", f"MICROPYPATH={out}", micropython_exe(), "-X", f"heapsize={heap}",
+            str(out / LAUNCHER), str(cfg)]  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -343,6 +343,8 @@ class Gateway:
             state_dir=self.state_dir,
             devices=self.cfg["devices"],
             implementation=sys.implementation.name,
+            # precompiled bytecode or sources compiled on the device (which needs far more heap)
+            code="mpy" if __file__.endswith(".mpy") else "py",
         )
         why = "signal SIGINT"
         rc = 0

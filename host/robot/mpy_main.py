@@ -2,7 +2,11 @@
 
     python -m host.robot.json_config robot.toml          # once, on CPython: robot.json beside it
     python -m host.robot.mpy_build                       # once: the .mpy tree in build/mpy
-    MICROPYPATH=build/mpy micropython -X heapsize=256K -m host.robot.mpy_main robot.json
+    micropython -X heapsize=320K build/mpy/nightstand_robot.py robot.json
+
+(the tree's launcher script, not `-m host.robot.mpy_main`: `-m` puts the current directory first
+on the import path, so started in the repository it would compile the .py sources on the device;
+see host/robot/mpy_build.py.)
 
 The same RobotApp (host/robot/app.py), BaseSession, PeerLearningEndpoint and BoardSession as
 `nightstand robot run` (host/robot/gateway.py), driven by one select.poll loop instead of the
@@ -99,7 +103,7 @@ def load_cores():
 
 def main(argv):
     if len(argv) != 1:
-        sys.stderr.write("usage: micropython -m host.robot.mpy_main robot.json\n")
+        sys.stderr.write("usage: micropython build/mpy/nightstand_robot.py robot.json\n")
         return 2
     log = Log()
     try:

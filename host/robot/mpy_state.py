@@ -75,9 +75,16 @@ def exists(path):
         return False
 
 
+_PID = []
+
+
 def pid():
-    with open("/proc/self/stat") as f:
-        return int(f.read().split()[0])
+    """This process's id (the port has no getpid), read from /proc once: every status write
+    asks, and opening a file each time cuts the heap up."""
+    if not _PID:
+        with open("/proc/self/stat") as f:
+            _PID.append(int(f.read().split()[0]))
+    return _PID[0]
 
 
 def write_json(path, obj):
