@@ -22,16 +22,13 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from host import logs
 from host.config import ConfigError
 from host.room.schemas import TOPICS, schema_bytes
-from host.room.tap_thread import ThreadedTap
-from host.room.views import RoomView, encode_jpeg, roadmap_segments, to_json
+from host.room.tap_thread import ViewTap
+from host.room.views import RoomView, encode_jpeg, to_json
 
 LIVE_TOPICS = tuple(t for t in TOPICS if not t.startswith("/core/"))
-STATUS_EVERY_S = 0.25
 LAYOUT_EVERY_S = 5.0  # the bed, the places and the map again: a client that joins late sees them
 
 
@@ -75,7 +72,7 @@ def make_tap(settings: FoxgloveSettings, gateway: Any) -> FoxgloveTap:
     return FoxgloveTap(settings, gateway.log)
 
 
-class FoxgloveTap(ThreadedTap):
+class FoxgloveTap(ViewTap):
     name = "foxglove"
     wants_frames = True
 
@@ -100,8 +97,6 @@ class FoxgloveTap(ThreadedTap):
                           "another port, or stop what holds it") from None  # fmt: skip
         self.view: RoomView | None = None
         self.gateway: Any = None
-        self._frame_at = -1e18
-        self._status_at = -1e18
 
     # -- on the loop ------------------------------------------------------------------------------
     def start(self, gateway: Any) -> None:
@@ -116,34 +111,6 @@ class FoxgloveTap(ThreadedTap):
         logs.event(self.log, "foxglove_server", reason="the room served live to Foxglove",
                    url=f"ws://{self.settings.host}:{self.server.port}",
                    port=self.server.port)  # fmt: skip
-
-    def frame(self, t: float, image: np.ndarray) -> None:
-        if t - self._frame_at >= self.settings.frame_interval_s:
-            self._frame_at = t
-            self.put("frame", (t, image), frame=True)
-
-    def perceived(self, t, robot, blocked, person, now) -> None:  # noqa: ANN001
-        self.put("perceived", (t, robot, blocked, person, now))
-
-    def bed_sample(self, t: float, kg: np.ndarray, now: float) -> None:
-        self.put("bed_sample", (t, kg, now))
-
-    def radio(self, ev: Any, now: float) -> None:
-        self.put("radio", (ev, now))
-
-    def plan(self, result: Any, now: float) -> None:
-        roadmap = None
-        if result.kind == "goal" or result.changed:
-            roadmap = roadmap_segments(self.gateway.planner.keeper)
-        self.put("plan", (result, now, roadmap))
-
-    def decision(self, log: Any, now: float) -> None:
-        self.put("decision", (log, now))
-
-    def status(self, sections: dict, now: float) -> None:
-        if now - self._status_at >= STATUS_EVERY_S:
-            self._status_at = now
-            self.put("status", (sections, now))
 
     # -- on the tap's thread ----------------------------------------------------------------------
     def _emit(self, topic: str, msg: dict, log_ns: int) -> None:

@@ -21,15 +21,12 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from host import logs
 from host.room.schemas import SCHEMAS, TOPICS, schema_bytes
-from host.room.tap_thread import ThreadedTap
-from host.room.views import RoomView, encode_jpeg, roadmap_segments, to_json
+from host.room.tap_thread import ViewTap
+from host.room.views import RoomView, encode_jpeg, to_json
 
 FLUSH_S = 1.0  # a chunk at least this often: what a SIGKILL may lose
-STATUS_EVERY_S = 0.25  # the status screen's sections are queued at most this often
 META = "nightstand.room"
 FORMAT = 1
 PROFILE = "nightstand"
@@ -75,7 +72,7 @@ def resolve_path(pattern: str) -> str:
     return path
 
 
-class RecordTap(ThreadedTap):
+class RecordTap(ViewTap):
     name = "record"
     wants_frames = True
 
@@ -95,8 +92,6 @@ class RecordTap(ThreadedTap):
             self.channels[topic] = self.writer.register_channel(topic, "json", ids[schema])
         self.view: RoomView | None = None
         self.gateway: Any = None
-        self._frame_at = -1e18
-        self._status_at = -1e18
         self._flushed = time.monotonic()
         self._cur_seq = 0
         self.messages = 0
@@ -114,34 +109,6 @@ class RecordTap(ThreadedTap):
         self.start_thread()
         logs.event(self.log, "recording", reason="the night is recorded for replay",
                    path=self.path, frame_interval_s=self.settings.frame_interval_s)  # fmt: skip
-
-    def frame(self, t: float, image: np.ndarray) -> None:
-        if t - self._frame_at >= self.settings.frame_interval_s:
-            self._frame_at = t
-            self.put("frame", (t, image), frame=True)
-
-    def perceived(self, t, robot, blocked, person, now) -> None:  # noqa: ANN001
-        self.put("perceived", (t, robot, blocked, person, now))
-
-    def bed_sample(self, t: float, kg: np.ndarray, now: float) -> None:
-        self.put("bed_sample", (t, kg, now))
-
-    def radio(self, ev: Any, now: float) -> None:
-        self.put("radio", (ev, now))
-
-    def plan(self, result: Any, now: float) -> None:
-        roadmap = None
-        if result.kind == "goal" or result.changed:  # a new path: the roadmap it was found on
-            roadmap = roadmap_segments(self.gateway.planner.keeper)
-        self.put("plan", (result, now, roadmap))
-
-    def decision(self, log: Any, now: float) -> None:
-        self.put("decision", (log, now))
-
-    def status(self, sections: dict, now: float) -> None:
-        if now - self._status_at >= STATUS_EVERY_S:
-            self._status_at = now
-            self.put("status", (sections, now))
 
     def core_input(self, method: str, args: tuple, now: float) -> None:
         self.put("core_input", (method, args, now))

@@ -14,9 +14,11 @@ import logging
 import threading
 import time
 from collections import deque
+from typing import Any
 
 from host import logs
 from host.room.taps import RoomTap
+from host.room.views import roadmap_segments
 
 QUEUE_MAX = 50_000
 FRAMES_MAX = 4
@@ -116,3 +118,49 @@ class ThreadedTap(RoomTap):
                 self.finish()
             except Exception as e:
                 self._fail(f"finishing: {e!r}")
+
+
+STATUS_EVERY_S = 0.25  # the status screen's sections are queued at most this often
+
+
+class ViewTap(ThreadedTap):
+    """A threaded tap that takes the gateway's whole view (the recorder, the Foxglove server):
+    camera frames at most every `settings.frame_interval_s`, the status at most every
+    STATUS_EVERY_S, and with each new path the roadmap it was found on."""
+
+    settings: Any  # has frame_interval_s
+    gateway: Any
+
+    def __init__(self, log: logging.Logger, queue_max: int = QUEUE_MAX,
+                 frames_max: int = FRAMES_MAX) -> None:  # fmt: skip
+        super().__init__(log, queue_max, frames_max)
+        self._frame_at = -1e18
+        self._status_at = -1e18
+
+    def frame(self, t: float, image: Any) -> None:
+        if t - self._frame_at >= self.settings.frame_interval_s:
+            self._frame_at = t
+            self.put("frame", (t, image), frame=True)
+
+    def perceived(self, t, robot, blocked, person, now) -> None:  # noqa: ANN001
+        self.put("perceived", (t, robot, blocked, person, now))
+
+    def bed_sample(self, t: float, kg: Any, now: float) -> None:
+        self.put("bed_sample", (t, kg, now))
+
+    def radio(self, ev: Any, now: float) -> None:
+        self.put("radio", (ev, now))
+
+    def plan(self, result: Any, now: float) -> None:
+        roadmap = None
+        if result.kind == "goal" or result.changed:  # a new path: the roadmap it was found on
+            roadmap = roadmap_segments(self.gateway.planner.keeper)
+        self.put("plan", (result, now, roadmap))
+
+    def decision(self, log: Any, now: float) -> None:
+        self.put("decision", (log, now))
+
+    def status(self, sections: dict, now: float) -> None:
+        if now - self._status_at >= STATUS_EVERY_S:
+            self._status_at = now
+            self.put("status", (sections, now))
