@@ -29,7 +29,7 @@ setup: $(STAMP)
 # which has its own test).  Without gcc-avr the build fails and those tests say what to install.
 # Two passes: everything else on TEST_JOBS workers (a file per worker), then the tests held to
 # the wall clock (marked realtime in tests/conftest.py) by themselves.
-TEST_JOBS ?= 3
+TEST_JOBS ?= 4
 test: $(STAMP)
 	-@$(MAKE) -s -C firmware images
 	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile -m "not slow and not realtime"

@@ -101,11 +101,15 @@ def replay_old(night: Night, frames: list[dict], what: str) -> None:
         assert dist((x0["x"], x0["y"]), (x1["x"], x1["y"])) < 0.01, "moved for a replayed frame"
 
 
-def lockout(night: Night, what: str) -> float:
+def lockout(night: Night, what: str, both: bool = False) -> float:
     """After a restart: from the new process's start to the first frame the other side took
-    from it (the radio session's handshake: issue 10's goal is 1 s)."""
+    from it (the radio session's handshake: issue 10's goal is 1 s).  With `both` restarted,
+    from the later of the two starts: neither can hear the other before both are up."""
     side = "robot" if what == "robot" else "room"
     started = at(night.events(side, "started")[0])
+    if both:
+        started = max(started, at(night.events("room", "started")[0]),
+                      at(night.events("robot", "started")[0]))  # fmt: skip
     if side == "robot":  # the robot learns the room's radio from its first fresh frame
         heard = [at(e) for e in night.events("robot", "radio_peer")]
     else:  # the room's first word is a STOP: the robot carries it out once it is heard
@@ -344,8 +348,8 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     night.wait(lambda: night.events("room", "started"), 10, "the room's start in its log")
     replay_old(night, old, "both restarted")
     rests_until_the_rooms_path(night, t_up, "both gateways restarted after SIGKILL")
-    lockout(night, "robot")
-    lockout(night, "room")
+    lockout(night, "robot", both=True)
+    lockout(night, "room", both=True)
     night.wait_mission("AT_BASE", TRIP_S)
     arrived(night, base, "home after the robot's restarts")
     assert night.truth()["collisions"] == 0

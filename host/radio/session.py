@@ -25,7 +25,7 @@ from protocol.wire.stats import Counters
 
 TPS = E.TICKS_PER_SECOND
 SYN_RTO_S = 0.1  # first SYN retry; doubles up to SYN_RTO_MAX_S
-SYN_RTO_MAX_S = 1.0
+SYN_RTO_MAX_S = 0.4  # a peer that comes up is heard within this (the lockout after both restart)
 REKEY_S = 600.0  # a fresh handshake this often bounds the clock drift a session accumulates
 FUTURE_TOLERANCE_S = 0.05  # receiver clock vs the sender's estimate of it (jitter)
 DRIFT_PPM = 200  # two crystals of +-100 ppm
