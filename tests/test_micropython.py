@@ -8,6 +8,7 @@ import json
 import random
 from pathlib import Path
 
+import pytest
 from conftest import ROOT, run_micropython, run_micropython_vectors
 
 from protocol.wire import nunchuck
@@ -109,6 +110,7 @@ def test_vectors_are_really_checked(tmp_path):
 LINE_RATE = 115200 // 10  # bytes/s of a 115200-baud 8N1 line
 
 
+@pytest.mark.realtime  # a rate against the wall clock: run alone (tests/conftest.py)
 def test_board_decoder_keeps_up_10x_line_rate_on_worst_case_streams_under_micropython():
     """Throughput of FrameDecoder under the real micropython on hostile streams (one-byte bad
     frames, endless runs without a delimiter, oversize and lookalike frames): at least 10x what
