@@ -19,23 +19,34 @@ from .floorgrid import FloorWarp, GridSpec
 SPATIAL_RADIUS = 6  # px at half resolution
 COLOUR_RADIUS = 16
 FILL_TOLERANCE = 22  # per channel, from the seed's colour
+SEED_INSET_M = 0.02  # a seed this near a wall may already see the wall's foot
 
 
-def floor_seeds(markers: list[FloorMarkerSpec], offset: float = 0.08) -> np.ndarray:
-    """Floor points just outside each marker's quiet zone, on all four sides (metres)."""
+def floor_seeds(markers: list[FloorMarkerSpec], offset: float = 0.08,
+                floor: tuple[float, float] | None = None) -> np.ndarray:  # fmt: skip
+    """Floor points just outside each marker's quiet zone, on all four sides (metres); with
+    `floor` (width, depth), only those on it: a marker in a corner has two sides against the
+    walls, and what lies beyond them is no floor (as many such seeds as floor ones made their
+    median colour neither, and every seed was refused)."""
     pts = []
     for m in markers:
         d = m.size * 0.7 + offset  # the printed quiet zone reaches ~0.7 x size from the centre
         pts += [(m.x + d, m.y), (m.x - d, m.y), (m.x, m.y + d), (m.x, m.y - d)]
-    return np.array(pts)
+    out = np.array(pts)
+    if floor is not None:
+        on = ((out[:, 0] > SEED_INSET_M) & (out[:, 0] < floor[0] - SEED_INSET_M)
+              & (out[:, 1] > SEED_INSET_M) & (out[:, 1] < floor[1] - SEED_INSET_M))  # fmt: skip
+        out = out[on]
+    return out
 
 
-def segment_floor(small: np.ndarray, calib: FloorCalibration,
-                  markers: list[FloorMarkerSpec]) -> np.ndarray:  # fmt: skip
-    """`small`: the reference at half resolution.  uint8 mask: 255 where the floor shows."""
+def segment_floor(small: np.ndarray, calib: FloorCalibration, markers: list[FloorMarkerSpec],
+                  floor: tuple[float, float] | None = None) -> np.ndarray:  # fmt: skip
+    """`small`: the reference at half resolution.  uint8 mask: 255 where the floor shows.
+    `floor`: the surveyed floor's (width, depth), where seeds may be."""
     flat = cv2.pyrMeanShiftFiltering(small, SPATIAL_RADIUS, COLOUR_RADIUS)
     h, w = flat.shape[:2]
-    seeds = np.round(calib.to_px(floor_seeds(markers)) / 2).astype(int)
+    seeds = np.round(calib.to_px(floor_seeds(markers, floor=floor)) / 2).astype(int)
     inside = (seeds[:, 0] >= 0) & (seeds[:, 0] < w) & (seeds[:, 1] >= 0) & (seeds[:, 1] < h)
     seeds = seeds[inside]
     if len(seeds) == 0:
@@ -68,7 +79,7 @@ def static_blocked(reference: np.ndarray, calib: FloorCalibration, grid: GridSpe
 def static_blocked_half(small: np.ndarray, calib: FloorCalibration, grid: GridSpec,
                         markers: list[FloorMarkerSpec]) -> np.ndarray:  # fmt: skip
     """`static_blocked` from a half-resolution picture (what `Reference.small` holds)."""
-    floor = segment_floor(small, calib, markers)
+    floor = segment_floor(small, calib, markers, (grid.width_m, grid.height_m))
     free = FloorWarp(calib.H, grid).to_grid(floor, scale=0.5)
     blocked = ~free
     # Specks a few cells wide are grain the fill missed, not furniture.
