@@ -276,6 +276,7 @@ class Night:
         self._goal: tuple[str, tuple[float, float]] | None = None  # the last plan's target
         self.obstacle_sizes: dict[str, dict] = {}
         self.pacing: dict[str, dict] = {}  # the simavr boards' pace at the end (BACKEND=avr)
+        self.radio: dict[str, Any] = {}  # the RF channel's setting and what it did to the frames
 
     def t_of(self, rec: dict) -> float | None:
         w = log_time(rec)
@@ -440,13 +441,25 @@ def summarise(night: Night) -> dict[str, Any]:
         "collisions": int(tr.get("collisions", -1)),
         "min_clearance_m": tr.get("min_clearance") if tr.get("min_clearance") is not None else nan,
         "near_misses": tr.get("near_misses"),
+        "closest": tr.get("closest"),  # where and when (scenario s) min_clearance_m was
         "arrival_error_m": bedside[1] if bedside is not None else nan,
         "return_error_m": home[1] if home is not None else nan,
         "plans": len([p for p in night.plans if p.get("event") == "plan"]),
         "replans": len([p for p in night.plans if p.get("event") == "replan"]),
         "board_pacing": night.pacing,
+        "radio": night.radio,
         "events": night.events,
     }
+
+
+def radio_summary(stats: dict[str, Any]) -> dict[str, Any]:
+    """The channel's setting (the scenario's [radio] table) and each radio's frames: sent, lost
+    attempts, retries, failed unicasts."""
+    out: dict[str, Any] = dict(stats.get("channel", {}))
+    for name, d in stats.items():
+        if name != "channel" and isinstance(d, dict):
+            out[name] = {k: d.get(k) for k in ("sent", "lost", "retries", "failed")}
+    return out
 
 
 def _json_safe(v: Any) -> Any:
@@ -667,6 +680,7 @@ def main(argv: list[str] | None = None) -> int:
             stats = ctl.get("/stats")
             night.pacing = {k: v["pacing"] for k, v in stats.items() if isinstance(v, dict)
                             and "pacing" in v}  # fmt: skip
+            night.radio = radio_summary(stats.get("radios", {}))
         except (OSError, ValueError) as e:  # HTTPError is an OSError: the figures are extras
             say(f"make demo: the emulated home's /stats did not answer ({e})")
         rc = 0

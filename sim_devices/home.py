@@ -103,8 +103,10 @@ class Home:
         ).start()  # fmt: skip
         self._add("pioneer", pioneer, pioneer.stop)
         self.world.attach_robot(pioneer)
+        channel = self.scenario.radio  # the scenario's [radio] table, or the channel's defaults
         radios = RadioPair(
             {ROOM: self.path("xbee_room"), ROBOT: self.path("xbee_robot")}, seed=seed,
+            latency=channel.latency if channel else None, loss=channel.loss if channel else 0.0,
             faults_room=self.faults["xbee_room"], faults_robot=self.faults["xbee_robot"],
             factory=self.radios == "factory",
         ).start()  # fmt: skip

@@ -12,6 +12,9 @@ import os
 import statistics
 import subprocess
 import sys
+import time
+import tomllib
+import urllib.request
 from pathlib import Path
 
 import pytest
@@ -42,6 +45,53 @@ def test_every_random_night_is_solvable_and_the_same_for_its_seed():
     assert len(bases) == 5  # the base moves from draw to draw
     with pytest.raises(randomize.RandomScenarioError, match="random:N"):
         randomize.seed_of("random:x")
+
+
+def test_every_random_night_has_a_radio_latency_tail_of_its_own(tmp_path):
+    """The draw's [radio] table (latency body, spike tail, loss) reaches the emulated channel
+    of a real `nightstand sim --scenario random:N`, as its /stats report it."""
+    radios = [randomize.scenario_dict(s)["radio"] for s in range(10)]
+    assert len({r["spike_p"] for r in radios}) == 10  # drawn per night
+    assert any(r["loss"] == 0 for r in radios) and any(r["loss"] > 0 for r in radios)
+    for r in radios:
+        assert 0 < r["spike_p"] <= 0.03 and 50 <= r["spike_ms"][0] <= r["spike_ms"][1] <= 300
+    # the furniture of a seed is what it was before the radio was drawn (its own stream)
+    assert randomize.scenario_dict(2)["room"]["base"] == {"x": 3.172, "y": 0.586,
+                                                           "theta_deg": 121.5}  # fmt: skip
+    out = tmp_path / "devices.toml"
+    proc = subprocess.Popen([str(Path(sys.executable).parent / "nightstand"), "sim", "--scenario",
+                             "random:4", "--devices-out", str(out)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 30
+        while not out.exists():
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "nightstand sim wrote no device map in 30 s"
+            time.sleep(0.1)
+        url = tomllib.loads(out.read_text())["control"]["url"]
+        with urllib.request.urlopen(url + "/stats", timeout=5) as r:
+            channel = json.loads(r.read())["radios"]["channel"]
+    finally:
+        proc.terminate()
+        proc.wait(10)
+    want = radios[4]
+    assert channel["loss"] == pytest.approx(want["loss"])
+    lat = channel["latency"]
+    assert lat["mean_s"] * 1e3 == pytest.approx(want["latency_mean_ms"])
+    assert lat["tail_p"] == pytest.approx(want["spike_p"])
+    assert [v * 1e3 for v in lat["tail_s"]] == pytest.approx(want["spike_ms"])
+
+
+def test_a_bad_radio_table_is_a_clear_error():
+    from sim_devices.world.scenario import ScenarioError, from_dict
+
+    with pytest.raises(ScenarioError, match=r"\[radio\] has no jitter; known: latency_mean_ms"):
+        from_dict({"radio": {"jitter": 3}})
+    with pytest.raises(ScenarioError, match=r"loss = 1.5: a probability"):
+        from_dict({"radio": {"loss": 1.5}})
+    with pytest.raises(ScenarioError, match="too small for its spikes"):
+        from_dict({"radio": {"latency_mean_ms": 1, "spike_p": 0.5}})
+    assert from_dict({}).radio is None  # no table: the channel's own defaults
 
 
 @pytest.mark.slow

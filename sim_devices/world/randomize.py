@@ -1,6 +1,7 @@
 """Seeded random nights for the end-to-end soak: `load("random:17")` is the demo's night in a room
 furnished at random, with the base somewhere else, a person of another build lying another way,
-and a chair pushed into the robot's way at a random point of its trip.
+a chair pushed into the robot's way at a random point of its trip, and a radio channel of its own
+(latency body, spike tail, loss: the scenario's [radio] table).
 
 Each draw is checked solvable before it is returned, by a search of its own (a 4-connected
 breadth-first search on a 5 cm grid, the robot a disc of ROBOT_CLEARANCE_M): the base reaches
@@ -35,6 +36,9 @@ MOVABLE = {  # name: (kind, w, h, height_m)
 CHAIR = (0.5, 0.5)
 BEDSIDE = {"x": 1.3, "y": 1.35, "theta_deg": 90}  # the default room's: beside the bed, facing it
 ATTEMPTS = 500
+RADIO_BODY_MS = (5.0, 10.0)  # the latency body's mean, spikes aside
+RADIO_TAIL_MS = 300.0  # the longest spike an attempt may take
+RADIO_LOSS = 0.05  # the worst night's share of attempts lost
 
 
 class RandomScenarioError(ValueError):
@@ -64,8 +68,24 @@ def scenario_dict(seed: int) -> dict[str, Any]:
     for _ in range(ATTEMPTS):
         d = _draw(rng, template, seed)
         if d is not None:
+            # its own stream: the radio's draw never moves the furniture of a seed
+            d["radio"] = radio_dict(random.Random(f"nightstand-random-radio-{seed}"))
             return d
     raise RandomScenarioError(f"random:{seed}: no solvable room in {ATTEMPTS} draws")
+
+
+def radio_dict(rng: random.Random) -> dict[str, Any]:
+    """The night's RF channel (the scenario's [radio] table): a latency body about the paper's
+    ~8 ms, a tail of rare long spikes (the paper's unexplained long delay, 50 ms up to RADIO_TAIL_MS
+    here), and no loss on half the nights, up to RADIO_LOSS of attempts on the others (the radio
+    retries each up to three times)."""
+    body_ms, sigma = rng.uniform(*RADIO_BODY_MS), rng.uniform(0.3, 0.8)
+    spike_p = rng.uniform(0.005, 0.03)
+    spike_ms = [50.0, round(rng.uniform(150.0, RADIO_TAIL_MS), 1)]
+    loss = 0.0 if rng.random() < 0.5 else rng.uniform(0.005, RADIO_LOSS)
+    return {"latency_mean_ms": round(body_ms + spike_p * sum(spike_ms) / 2, 3),
+            "latency_sigma": round(sigma, 3), "spike_p": round(spike_p, 4), "spike_ms": spike_ms,
+            "loss": round(loss, 4)}  # fmt: skip
 
 
 def _room(d: dict[str, Any]) -> Room:

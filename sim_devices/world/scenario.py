@@ -24,6 +24,12 @@ nightstand, and obstacles that appear or move.  Seeded, so a run can be repeated
     h = 0.5
     after_robot_m = 0.4           # optional: once the robot has also driven 0.4 m
     [room]                        # optional: the default room otherwise (see room.py)
+    [radio]                       # optional: the RF channel between the XBees (rf_channel.py)
+    latency_mean_ms = 8           # one attempt's mean latency, spikes included
+    latency_sigma = 0.5           # the lognormal body's shape
+    spike_p = 0.01                # the latency tail: this share of attempts ...
+    spike_ms = [50, 250]          # ... takes this much longer (uniform)
+    loss = 0.0                    # each attempt lost with this probability (the radio retries)
 
 Built-in scenarios live in sim_devices/scenarios/; `load("paper")` finds them by name, and
 `load("random:N")` draws a seeded random night (randomize.py).
@@ -37,6 +43,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..rf_channel import LatencyModel
 from .geometry import Rect
 from .person import Person, TimelineError
 from .room import Room, RoomError, default_room
@@ -66,6 +73,17 @@ class ObstacleEvent:
     after_robot_m: float = 0.0
 
 
+@dataclass(frozen=True)
+class RadioChannel:
+    """The scenario's [radio] table: what the emulated RF channel does to every attempt."""
+
+    latency: LatencyModel
+    loss: float = 0.0
+
+
+RADIO_KEYS = ("latency_mean_ms", "latency_sigma", "spike_p", "spike_ms", "loss")
+
+
 @dataclass
 class Scenario:
     name: str
@@ -76,6 +94,7 @@ class Scenario:
     nightstand: list[NightstandAction] = field(default_factory=list)
     obstacles: list[ObstacleEvent] = field(default_factory=list)
     hold: bool = False  # the clock stands at 0 until POST /start (installation first)
+    radio: RadioChannel | None = None  # None: the channel's own defaults
 
     def obstacles_at(self, t: float, travelled_m: float = math.inf) -> dict[str, Rect]:
         """Dynamic obstacles present at time t, by name (with the robot `travelled_m` so far)."""
@@ -153,7 +172,7 @@ def _time(v: Any, where: str) -> float:
 
 def from_dict(d: dict[str, Any], default_name: str = "scenario") -> Scenario:
     _refuse_non_finite(d, "")
-    for key in ("person", "room"):
+    for key in ("person", "room", "radio"):
         if key in d and not isinstance(d[key], dict):
             raise ScenarioError(f"{key} must be a table ([{key}]), not {type(d[key]).__name__}")
     for key in ("nightstand", "obstacles"):
@@ -204,4 +223,28 @@ def from_dict(d: dict[str, Any], default_name: str = "scenario") -> Scenario:
         nightstand=sorted(actions, key=lambda a: a.at),
         obstacles=sorted(events, key=lambda e: e.at),
         hold=hold,
+        radio=_radio(d["radio"]) if "radio" in d else None,
     )
+
+
+def _radio(d: dict[str, Any]) -> RadioChannel:
+    unknown = sorted(set(d) - set(RADIO_KEYS))
+    if unknown:
+        raise ScenarioError(f"[radio] has no {', '.join(unknown)}; known: {', '.join(RADIO_KEYS)}")
+    defaults = LatencyModel()
+    try:
+        spike = d.get("spike_ms", [v * 1e3 for v in defaults.tail_s])
+        if not (isinstance(spike, list) and len(spike) == 2):
+            raise ValueError(f"spike_ms = {spike!r} must be [MIN, MAX] milliseconds")
+        loss = float(d.get("loss", 0.0))
+        if not 0.0 <= loss < 1.0:
+            raise ValueError(f"loss = {loss}: a probability in [0, 1)")
+        model = LatencyModel(
+            mean_s=float(d.get("latency_mean_ms", defaults.mean_s * 1e3)) / 1e3,
+            sigma=float(d.get("latency_sigma", defaults.sigma)),
+            tail_p=float(d.get("spike_p", defaults.tail_p)),
+            tail_s=(float(spike[0]) / 1e3, float(spike[1]) / 1e3),
+        )
+    except (TypeError, ValueError) as e:
+        raise ScenarioError(f"[radio]: {e}") from None
+    return RadioChannel(model, loss)

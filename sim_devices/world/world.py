@@ -44,6 +44,7 @@ class World:
         self._extra_obstacles: dict[str, Rect | None] = {}  # added/removed at run time
         self.min_clearance = math.inf
         self.near_misses = 0  # steps with clearance under 5 cm: not a collision, but close
+        self.closest: dict[str, float] | None = None  # where and when min_clearance was
         self.travelled_m = 0.0  # how far the robot has driven since the night began
         self._last_xy: tuple[float, float] | None = None
         self.light = 0.0
@@ -141,6 +142,8 @@ class World:
                                                    pose.y - self._last_xy[1])  # fmt: skip
                 self._last_xy = (pose.x, pose.y)
             if c >= 0:
+                if c < self.min_clearance:
+                    self.closest = {"t": self.now(), "x": pose.x, "y": pose.y}
                 self.min_clearance = min(self.min_clearance, c)
                 if c < 0.05:
                     self.near_misses += 1
@@ -204,6 +207,7 @@ class World:
             "collisions": 0 if self._robot is None else self._robot.collisions,
             "min_clearance": None if math.isinf(self.min_clearance) else self.min_clearance,
             "near_misses": self.near_misses,
+            "closest": self.closest,
             "travelled_m": self.travelled_m,
             "person": {
                 "pose": person.pose,
