@@ -26,7 +26,12 @@ from .room import Room
 
 PREFIX = "random:"
 TEMPLATE = Path(__file__).resolve().parent.parent / "scenarios" / "demo.toml"
+ROBOT_RADIUS_M = 0.35  # the nightstand on its base, as a disc (the emulator's)
 ROBOT_CLEARANCE_M = 0.42  # the nightstand's radius (0.35) + the room gateway's margin + slack
+# The free floor between the robot's body and the chair when it is pushed in: stopping from
+# 0.3 m/s at the base's 0.3 m/s^2 (0.15 m), a camera frame, a plan and a radio hop of reaction
+# at that speed (0.1 m), the sweep of a turn onto a new way round (0.2 m), and the margin.
+PUSH_GAP_M = 0.5
 CELL_M = 0.05
 MOVABLE = {  # name: (kind, w, h, height_m)
     "wardrobe": ("wardrobe", 0.6, 1.2, 2.0),
@@ -153,6 +158,10 @@ def _draw(rng: random.Random, template: dict[str, Any], seed: int) -> dict[str, 
     cx, cy = rng.choice(ahead)
     cx, cy = cx + rng.uniform(-0.15, 0.15), cy + rng.uniform(-0.15, 0.15)
     chair = Rect(cx, cy, *CHAIR)
+    # Wherever the robot is when the chair comes (within `after` of its start, whichever way
+    # the gateways send it), a robot at full speed can still stop or turn short of it.
+    if chair.distance(*start) < after + ROBOT_RADIUS_M + PUSH_GAP_M:
+        return None
     corners = chair.corners()
     if not all(0 < x < width and 0 < y < height for x, y in corners):
         return None
