@@ -115,6 +115,11 @@ def test_random_nights(tmp_path, held):
               if not r["success"]}  # fmt: skip
     for s, why in failed.items():
         print(f"random:{s} failed: {why}")
+    for s, r in runs.items():  # where each night came closest, and what its radio did
+        print(
+            f"random:{s}: closest {r.get('min_clearance_m')} m at {r.get('closest')}, "
+            f"radio {r.get('radio')}"
+        )
     held("random nights: succeeded", len(runs) - len(failed), ">=", len(runs) - len(runs) // 50)
     done = [r for r in runs.values() if "collisions" in r]
     held("random nights: collisions", sum(r["collisions"] for r in done), "==", 0)
