@@ -14,7 +14,11 @@ through it gives the curvature, w = curvature * v.  A target more than `rotate_i
 the heading (the start, a sharp corner) is turned towards on the spot first.  v is the least of
 max_v, the speed that keeps the lateral acceleration under `lateral_accel`, max_w / curvature and
 the speed from which the robot can still stop at the goal at `decel` (never below `creep_v`, so it
-gets there); v and w then change by at most max_accel / max_w_accel per second.  Within
+gets there); v and w then change by at most max_accel / max_w_accel per second.  A new path
+that leaves more than REALIGN_RAD (20 deg) off the robot's heading is not swept into at speed (a
+replan round a chair pushed into the way turns away from where the robot was going, and an arc
+from full speed carried it on towards the chair, to within a centimetre): the robot brakes,
+turns towards the path on the spot, then goes.  Within
 `goal_tol_m` of the goal, once the goal is abeam or behind (or within half the tolerance), the
 position is reached; then, if there is a goal heading, the robot turns (TURNING)
 on the spot until within `heading_tol_rad`, and the state is ARRIVED.  An overshoot of the goal
@@ -57,6 +61,9 @@ HOLDING_TURN = "holding_turn"  # the same during the final turn: resumes TURNING
 STOPPED = "stopped"  # stop() or off the path: (0, 0) until a new path
 
 STATES = (IDLE, FOLLOWING, TURNING, ARRIVED, HOLDING, HOLDING_TURN, STOPPED)
+
+# A new path that leaves more than this off the robot's heading is turned to on the spot first.
+REALIGN_RAD = 0.35
 
 # -- inputs ---------------------------------------------------------------------------------------
 SET_PATH = "set_path"
@@ -176,6 +183,7 @@ class PathFollower:
         self._cum = None
         self._goal_heading = None
         self._fresh = False  # the path has not met the robot's pose yet
+        self._realign = False
         self._seg = 0
         self._s = 0.0
         self._v = 0.0  # last command, for the ramps
@@ -209,6 +217,7 @@ class PathFollower:
         self._cum = None
         self._goal_heading = None if goal_heading is None else wrap_angle(goal_heading)
         self._fresh = True
+        self._realign = True  # until the heading first agrees with the new path
         self._seg = 0
         self._s = 0.0
         self._go(SET_PATH, "")
@@ -384,10 +393,17 @@ class PathFollower:
             # Overshot the goal by a little: back up to it instead of turning round.
             v_t = -min(self.max_v, v_stop)
             w_t = _clip(kappa * v_t, self.max_w)
+        elif self._realign and abs(alpha) > REALIGN_RAD:
+            # A new path that leaves the way the robot is going: no sweeping arc at speed
+            # into it (the old heading is where the obstacle that caused it usually is):
+            # brake, turn on the spot, then go.
+            v_t = 0.0
+            w_t = _clip(self.turn_gain * alpha, self.max_w) if abs(self._v) < self.creep_v else 0.0
         elif abs(alpha) > self.rotate_in_place_rad:
             v_t = 0.0
             w_t = _clip(self.turn_gain * alpha, self.max_w)
         else:
+            self._realign = False
             v_t = min(self.max_v, v_stop)
             if abs(kappa) > 1e-9:
                 v_t = min(v_t, math.sqrt(self.lateral_accel / abs(kappa)), self.max_w / abs(kappa))
