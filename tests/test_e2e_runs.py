@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import random
 import statistics
 import subprocess
 import sys
@@ -51,13 +50,12 @@ def test_every_random_night_is_solvable_and_the_same_for_its_seed():
 def test_every_random_night_has_a_radio_latency_tail_of_its_own(tmp_path):
     """The draw's [radio] table (latency body, spike tail, loss) reaches the emulated channel
     of a real `nightstand sim --scenario random:N`, as its /stats report it."""
-    radios = [randomize.scenario_dict(s)["radio"] for s in range(6)]
-    assert len({r["spike_p"] for r in radios}) == 6  # drawn per night
+    radios = [randomize.radio_for(s) for s in range(10)]
+    assert len({r["spike_p"] for r in radios}) == 10  # drawn per night
     assert any(r["loss"] == 0 for r in radios) and any(r["loss"] > 0 for r in radios)
     for r in radios:
         assert 0 < r["spike_p"] <= 0.03 and 50 <= r["spike_ms"][0] <= r["spike_ms"][1] <= 300
-    # its own stream: drawing the radio moves no furniture
-    assert radios[2] == randomize.radio_dict(random.Random("nightstand-random-radio-2"))
+    assert randomize.scenario_dict(4)["radio"] == radios[4]  # what the night carries
     out = tmp_path / "devices.toml"
     proc = subprocess.Popen([str(Path(sys.executable).parent / "nightstand"), "sim", "--scenario",
                              "random:4", "--devices-out", str(out)], stdout=subprocess.DEVNULL,

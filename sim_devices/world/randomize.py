@@ -74,9 +74,14 @@ def scenario_dict(seed: int) -> dict[str, Any]:
         d = _draw(rng, template, seed)
         if d is not None:
             # its own stream: the radio's draw never moves the furniture of a seed
-            d["radio"] = radio_dict(random.Random(f"nightstand-random-radio-{seed}"))
+            d["radio"] = radio_for(seed)
             return d
     raise RandomScenarioError(f"random:{seed}: no solvable room in {ATTEMPTS} draws")
+
+
+def radio_for(seed: int) -> dict[str, Any]:
+    """The [radio] table of random:`seed`, from its own stream (it moves no furniture)."""
+    return radio_dict(random.Random(f"nightstand-random-radio-{seed}"))
 
 
 def radio_dict(rng: random.Random) -> dict[str, Any]:
