@@ -1,8 +1,9 @@
 """A path replaced mid-drive by one that leaves the robot's heading (a replan round a chair pushed
-into the way): the follower against a base with the P3-AT's limits (0.3 m/s^2, 100 deg/s^2, the
-commands 0.1 s late), on the two random nights that found it (issue 11: random:3 and random:5 of
-the first draws; the room gateway's plans, the robot's true start, the chair where it was pushed).
-Before: an arc from full speed carried the robot on towards the chair, to 1 cm of it and into it.
+into the way): the follower against a base with the P3-AT's limits (0.3 m/s^2 up, the 0.6 m/s^2
+stop the gateway sets, 100 deg/s^2, the commands 0.1 s late), on the random nights that found it
+(issue 11: random:3 and random:5 of the first draws, random:4 of the final ones; the room
+gateway's plans, the robot's true start, the chair where it was pushed).  Before: an arc from
+full speed carried the robot on towards the chair, to 1 cm of it and into it.
 """
 
 from __future__ import annotations
@@ -20,21 +21,20 @@ DT = 0.02
 LAG_STEPS = 5  # the base answers 0.1 s late
 
 
-def _approach(a: float, target: float, rate: float) -> float:
+BRAKE = 0.6  # robot.toml's [base] stop_decel_mps2
+
+
+def _approach(a: float, target: float, up: float, down: float) -> float:
+    rate = up if abs(target) > abs(a) else down
     return min(target, a + rate * DT) if target > a else max(target, a - rate * DT)
 
 
-def drive(start, first, second, chair: Rect, switch, seconds: float = 14.0):
-    """Closest the robot's body comes to `chair` once `second` has replaced `first`, and the
-    slowest speed at the switch's first second (m/s)."""
-    f = PathFollower(
-        max_v=0.3,
-        max_w=math.radians(60),
-        lookahead_m=0.35,
-        max_accel=0.3,
-        decel=0.25,
-        lateral_accel=0.3,
-    )  # fmt: skip  (the robot config's values)
+def drive(start, first, second, chair: Rect, switch, seconds: float = 14.0, max_v: float = 0.3):
+    """Closest the robot's body comes to `chair` once `second` has replaced `first` (m).  The
+    base speeds up at 0.3 m/s^2 and brakes at the 0.6 m/s^2 the robot gateway sets (SETA)."""
+    # robot.toml's values
+    f = PathFollower(max_v=max_v, max_w=math.radians(60), lookahead_m=0.35, max_accel=0.3,
+                     decel=0.25, lateral_accel=0.3, brake=BRAKE)  # fmt: skip
     x, y, th = start
     f.set_path(first)
     v = w = travelled = t = 0.0
@@ -46,7 +46,8 @@ def drive(start, first, second, chair: Rect, switch, seconds: float = 14.0):
             switched = t
         lag.append(f.update(t, (x, y, th), t, t))
         vc, wc = lag.pop(0)
-        v, w = _approach(v, vc, 0.3), _approach(w, wc, math.radians(100))
+        v = _approach(v, vc, 0.3, BRAKE)
+        w = _approach(w, wc, math.radians(100), math.radians(100))
         x, y, th = x + v * math.cos(th) * DT, y + v * math.sin(th) * DT, th + w * DT
         travelled += abs(v) * DT
         t += DT
@@ -64,6 +65,11 @@ NIGHT_5 = ((3.37, 0.99, math.radians(170)), [(3.37, 0.99), (1.3, 1.35)],
             (1.3, 1.35)], Rect(2.083, 1.183, 0.5, 0.5))  # fmt: skip
 
 
+NIGHT_4 = ((3.73, 1.29, math.pi), [(3.73, 1.29), (1.3, 1.35)],
+           [(3.41, 1.29), (3.25, 0.94), (2.33, 0.56), (2.23, 0.55), (2.19, 0.55), (1.3, 1.35)],
+           Rect(2.396, 1.406, 0.5, 0.5))  # fmt: skip
+
+
 @pytest.mark.parametrize("after_m", [0.1, 0.2, 0.25, 0.3, 0.35])
 def test_a_replan_round_a_chair_ahead_keeps_the_margin(after_m):
     """random:3: the new path turns 31 deg off the robot's heading at 0.3 m/s."""
@@ -75,6 +81,15 @@ def test_a_replan_round_a_chair_ahead_keeps_the_margin(after_m):
 def test_a_sharper_replan_keeps_the_margin_too(at_x):
     """random:5: 55 deg off, round the chair's corner."""
     closest = drive(*NIGHT_5, switch=lambda x, travelled: x < at_x)
+    assert closest >= MARGIN, f"{closest:.3f} m from the chair (switch at x = {at_x})"
+
+
+@pytest.mark.parametrize("at_x", [3.38, 3.3])
+def test_from_0_45_m_s_it_brakes_as_hard_as_the_base_stops(at_x):
+    """random:4 (final draws): away from the person the robot drives faster; the new path came
+    0.44 s after the chair, 65 deg off the heading.  Braking at the follower's comfortable
+    0.3 m/s^2 took it to 3 cm of the chair; at the base's stop deceleration it keeps 9 cm."""
+    closest = drive(*NIGHT_4, switch=lambda x, travelled: x < at_x, max_v=0.45)
     assert closest >= MARGIN, f"{closest:.3f} m from the chair (switch at x = {at_x})"
 
 

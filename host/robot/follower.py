@@ -17,8 +17,8 @@ the speed from which the robot can still stop at the goal at `decel` (never belo
 gets there); v and w then change by at most max_accel / max_w_accel per second.  A new path
 that leaves more than REALIGN_RAD (20 deg) off the robot's heading is not swept into at speed (a
 replan round a chair pushed into the way turns away from where the robot was going, and an arc
-from full speed carried it on towards the chair, to within a centimetre): the robot brakes,
-turns towards the path on the spot, then goes.  Within
+from full speed carried it on towards the chair, to within a centimetre): the robot brakes (at
+`brake`, the base's stop deceleration), turns towards the path on the spot, then goes.  Within
 `goal_tol_m` of the goal, once the goal is abeam or behind (or within half the tolerance), the
 position is reached; then, if there is a goal heading, the robot turns (TURNING)
 on the spot until within `heading_tol_rad`, and the state is ARRIVED.  An overshoot of the goal
@@ -142,6 +142,7 @@ class PathFollower:
         turn_gain=2.0,
         min_turn_w=0.1,
         reverse_zone_m=0.15,
+        brake=None,
     ):
         for name, value in (
             ("max_v", max_v),
@@ -153,6 +154,7 @@ class PathFollower:
             ("goal_tol_m", goal_tol_m),
             ("heading_tol_rad", heading_tol_rad),
             ("max_pose_age_s", max_pose_age_s),
+            ("brake", max_accel if brake is None else brake),
         ):
             if not finite(value) or value <= 0:
                 raise FollowerError(
@@ -175,6 +177,9 @@ class PathFollower:
         self.turn_gain = turn_gain
         self.min_turn_w = min_turn_w
         self.reverse_zone_m = reverse_zone_m
+        # how hard it brakes for a new path that turns away (the base's own stop deceleration:
+        # an obstacle that caused a replan is usually ahead); None: max_accel
+        self.brake = max_accel if brake is None else brake
         self.state = IDLE
         self.reason = "no_path"
         self.off_path_m = 0.0
@@ -399,6 +404,7 @@ class PathFollower:
             # brake, turn on the spot, then go.
             v_t = 0.0
             w_t = _clip(self.turn_gain * alpha, self.max_w) if abs(self._v) < self.creep_v else 0.0
+            self._v = _ramp(self._v, 0.0, self.brake, dt)
         elif abs(alpha) > self.rotate_in_place_rad:
             v_t = 0.0
             w_t = _clip(self.turn_gain * alpha, self.max_w)
