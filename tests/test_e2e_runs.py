@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 from sim_devices.world import randomize
+from sim_devices.world.room import Room
 
 ROOT = Path(__file__).resolve().parents[1]
 RUN_TIMEOUT_S = 240
@@ -41,8 +42,12 @@ def test_every_random_night_is_solvable_and_the_same_for_its_seed():
     """The draws themselves (cheap, in make test): seeded, varied, and checked solvable."""
     a, b = randomize.scenario_dict(11), randomize.scenario_dict(11)
     assert a == b
-    bases = {(randomize.scenario_dict(s)["room"]["base"]["x"]) for s in range(5)}
-    assert len(bases) == 5  # the base moves from draw to draw
+    draws = [randomize.scenario_dict(s) for s in (*range(5), 13)]
+    assert len({d["room"]["base"]["x"] for d in draws}) == 6  # the base moves from draw to draw
+    for d in draws:  # both service points keep the gateway's whole clearance (random:13's did not)
+        room = Room.from_dict(d["room"])
+        for x, y in randomize._bedside_points(room):
+            assert room.clearance(x, y, randomize.ROBOT_CLEARANCE_M) > 0, (d["name"], x, y)
     with pytest.raises(randomize.RandomScenarioError, match="random:N"):
         randomize.seed_of("random:x")
 

@@ -224,11 +224,14 @@ def _clearance_grid(room: Room, extra: list[Rect], radius: float) -> np.ndarray:
 def _search(room: Room, start: tuple[float, float], goal: tuple[float, float],
             extra: list[Rect]) -> list[tuple[float, float]] | None:  # fmt: skip
     """Breadth-first on the grid of free cells (clearance of a ROBOT_CLEARANCE_M disc); the
-    start and the goal only need to be clear of the robot's body (0.35 m): the room gateway lets
-    a start inside the margin escape, and parks at the goal."""
-    for p in (start, goal):
-        if room.clearance(p[0], p[1], 0.35, extra) <= 0:
-            return None
+    start only needs to be clear of the robot's body (0.35 m): the room gateway lets a start
+    inside the margin escape.  A goal needs the whole ROBOT_CLEARANCE_M: the gateway refuses one
+    inside its margin (random:13 put the left service point 0.40 m from the dresser, the camera
+    saw 0.39 m, and the robot was never sent)."""
+    if room.clearance(start[0], start[1], ROBOT_RADIUS_M, extra) <= 0:
+        return None
+    if room.clearance(goal[0], goal[1], ROBOT_CLEARANCE_M, extra) <= 0:
+        return None
     grid = _clearance_grid(room, extra, ROBOT_CLEARANCE_M) > 0
     ny, nx = grid.shape
     free = grid.tolist()  # rows of bools: indexing them is what the search does most
