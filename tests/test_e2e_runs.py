@@ -12,11 +12,15 @@ import os
 import statistics
 import subprocess
 import sys
+import time
+import tomllib
+import urllib.request
 from pathlib import Path
 
 import pytest
 
 from sim_devices.world import randomize
+from sim_devices.world.room import Room
 
 ROOT = Path(__file__).resolve().parents[1]
 RUN_TIMEOUT_S = 240
@@ -38,10 +42,59 @@ def test_every_random_night_is_solvable_and_the_same_for_its_seed():
     """The draws themselves (cheap, in make test): seeded, varied, and checked solvable."""
     a, b = randomize.scenario_dict(11), randomize.scenario_dict(11)
     assert a == b
-    bases = {(randomize.scenario_dict(s)["room"]["base"]["x"]) for s in range(5)}
-    assert len(bases) == 5  # the base moves from draw to draw
+    draws = [randomize.scenario_dict(s) for s in (*range(5), 13)]
+    assert len({d["room"]["base"]["x"] for d in draws}) == 6  # the base moves from draw to draw
+    for d in draws:  # both service points keep the gateway's whole clearance (random:13's did not)
+        room = Room.from_dict(d["room"])
+        for x, y in randomize._bedside_points(room):
+            assert room.clearance(x, y, randomize.ROBOT_CLEARANCE_M) > 0, (d["name"], x, y)
     with pytest.raises(randomize.RandomScenarioError, match="random:N"):
         randomize.seed_of("random:x")
+
+
+def test_every_random_night_has_a_radio_latency_tail_of_its_own(tmp_path):
+    """The draw's [radio] table (latency body, spike tail, loss) reaches the emulated channel
+    of a real `nightstand sim --scenario random:N`, as its /stats report it."""
+    radios = [randomize.radio_for(s) for s in range(10)]
+    assert len({r["spike_p"] for r in radios}) == 10  # drawn per night
+    assert any(r["loss"] == 0 for r in radios) and any(r["loss"] > 0 for r in radios)
+    for r in radios:
+        assert 0 < r["spike_p"] <= 0.03 and 50 <= r["spike_ms"][0] <= r["spike_ms"][1] <= 300
+    assert randomize.scenario_dict(4)["radio"] == radios[4]  # what the night carries
+    out = tmp_path / "devices.toml"
+    proc = subprocess.Popen([str(Path(sys.executable).parent / "nightstand"), "sim", "--scenario",
+                             "random:4", "--devices-out", str(out)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 30
+        while not out.exists():
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "nightstand sim wrote no device map in 30 s"
+            time.sleep(0.1)
+        url = tomllib.loads(out.read_text())["control"]["url"]
+        with urllib.request.urlopen(url + "/stats", timeout=5) as r:
+            channel = json.loads(r.read())["radios"]["channel"]
+    finally:
+        proc.terminate()
+        proc.wait(10)
+    want = radios[4]
+    assert channel["loss"] == pytest.approx(want["loss"])
+    lat = channel["latency"]
+    assert lat["mean_s"] * 1e3 == pytest.approx(want["latency_mean_ms"])
+    assert lat["tail_p"] == pytest.approx(want["spike_p"])
+    assert [v * 1e3 for v in lat["tail_s"]] == pytest.approx(want["spike_ms"])
+
+
+def test_a_bad_radio_table_is_a_clear_error():
+    from sim_devices.world.scenario import ScenarioError, from_dict
+
+    with pytest.raises(ScenarioError, match=r"\[radio\] has no jitter; known: latency_mean_ms"):
+        from_dict({"radio": {"jitter": 3}})
+    with pytest.raises(ScenarioError, match=r"loss = 1.5: a probability"):
+        from_dict({"radio": {"loss": 1.5}})
+    with pytest.raises(ScenarioError, match="too small for its spikes"):
+        from_dict({"radio": {"latency_mean_ms": 1, "spike_p": 0.5}})
+    assert from_dict({}).radio is None  # no table: the channel's own defaults
 
 
 @pytest.mark.slow
@@ -65,6 +118,11 @@ def test_random_nights(tmp_path, held):
               if not r["success"]}  # fmt: skip
     for s, why in failed.items():
         print(f"random:{s} failed: {why}")
+    for s, r in runs.items():  # where each night came closest, and what its radio did
+        print(
+            f"random:{s}: closest {r.get('min_clearance_m')} m at {r.get('closest')}, "
+            f"radio {r.get('radio')}"
+        )
     held("random nights: succeeded", len(runs) - len(failed), ">=", len(runs) - len(runs) // 50)
     done = [r for r in runs.values() if "collisions" in r]
     held("random nights: collisions", sum(r["collisions"] for r in done), "==", 0)

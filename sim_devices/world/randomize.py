@@ -1,6 +1,7 @@
 """Seeded random nights for the end-to-end soak: `load("random:17")` is the demo's night in a room
 furnished at random, with the base somewhere else, a person of another build lying another way,
-and a chair pushed into the robot's way at a random point of its trip.
+a chair pushed into the robot's way at a random point of its trip, and a radio channel of its own
+(latency body, spike tail, loss: the scenario's [radio] table).
 
 Each draw is checked solvable before it is returned, by a search of its own (a 4-connected
 breadth-first search on a 5 cm grid, the robot a disc of ROBOT_CLEARANCE_M): the base reaches
@@ -25,7 +26,12 @@ from .room import Room
 
 PREFIX = "random:"
 TEMPLATE = Path(__file__).resolve().parent.parent / "scenarios" / "demo.toml"
+ROBOT_RADIUS_M = 0.35  # the nightstand on its base, as a disc (the emulator's)
 ROBOT_CLEARANCE_M = 0.42  # the nightstand's radius (0.35) + the room gateway's margin + slack
+# The free floor between the robot's body and the chair when it is pushed in: stopping from
+# 0.3 m/s at the base's 0.3 m/s^2 (0.15 m), a camera frame, a plan and a radio hop of reaction
+# at that speed (0.1 m), the sweep of a turn onto a new way round (0.2 m), and the margin.
+PUSH_GAP_M = 0.5
 CELL_M = 0.05
 MOVABLE = {  # name: (kind, w, h, height_m)
     "wardrobe": ("wardrobe", 0.6, 1.2, 2.0),
@@ -35,6 +41,9 @@ MOVABLE = {  # name: (kind, w, h, height_m)
 CHAIR = (0.5, 0.5)
 BEDSIDE = {"x": 1.3, "y": 1.35, "theta_deg": 90}  # the default room's: beside the bed, facing it
 ATTEMPTS = 500
+RADIO_BODY_MS = (5.0, 10.0)  # the latency body's mean, spikes aside
+RADIO_TAIL_MS = 300.0  # the longest spike an attempt may take
+RADIO_LOSS = 0.05  # the worst night's share of attempts lost
 
 
 class RandomScenarioError(ValueError):
@@ -64,8 +73,29 @@ def scenario_dict(seed: int) -> dict[str, Any]:
     for _ in range(ATTEMPTS):
         d = _draw(rng, template, seed)
         if d is not None:
+            # its own stream: the radio's draw never moves the furniture of a seed
+            d["radio"] = radio_for(seed)
             return d
     raise RandomScenarioError(f"random:{seed}: no solvable room in {ATTEMPTS} draws")
+
+
+def radio_for(seed: int) -> dict[str, Any]:
+    """The [radio] table of random:`seed`, from its own stream (it moves no furniture)."""
+    return radio_dict(random.Random(f"nightstand-random-radio-{seed}"))
+
+
+def radio_dict(rng: random.Random) -> dict[str, Any]:
+    """The night's RF channel (the scenario's [radio] table): a latency body about the paper's
+    ~8 ms, a tail of rare long spikes (the paper's unexplained long delay, 50 ms up to RADIO_TAIL_MS
+    here), and no loss on half the nights, up to RADIO_LOSS of attempts on the others (the radio
+    retries each up to three times)."""
+    body_ms, sigma = rng.uniform(*RADIO_BODY_MS), rng.uniform(0.3, 0.8)
+    spike_p = rng.uniform(0.005, 0.03)
+    spike_ms = [50.0, round(rng.uniform(150.0, RADIO_TAIL_MS), 1)]
+    loss = 0.0 if rng.random() < 0.5 else rng.uniform(0.005, RADIO_LOSS)
+    return {"latency_mean_ms": round(body_ms + spike_p * sum(spike_ms) / 2, 3),
+            "latency_sigma": round(sigma, 3), "spike_p": round(spike_p, 4), "spike_ms": spike_ms,
+            "loss": round(loss, 4)}  # fmt: skip
 
 
 def _room(d: dict[str, Any]) -> Room:
@@ -133,6 +163,10 @@ def _draw(rng: random.Random, template: dict[str, Any], seed: int) -> dict[str, 
     cx, cy = rng.choice(ahead)
     cx, cy = cx + rng.uniform(-0.15, 0.15), cy + rng.uniform(-0.15, 0.15)
     chair = Rect(cx, cy, *CHAIR)
+    # Wherever the robot is when the chair comes (within `after` of its start, whichever way
+    # the gateways send it), a robot at full speed can still stop or turn short of it.
+    if chair.distance(*start) < after + ROBOT_RADIUS_M + PUSH_GAP_M:
+        return None
     corners = chair.corners()
     if not all(0 < x < width and 0 < y < height for x, y in corners):
         return None
@@ -190,11 +224,14 @@ def _clearance_grid(room: Room, extra: list[Rect], radius: float) -> np.ndarray:
 def _search(room: Room, start: tuple[float, float], goal: tuple[float, float],
             extra: list[Rect]) -> list[tuple[float, float]] | None:  # fmt: skip
     """Breadth-first on the grid of free cells (clearance of a ROBOT_CLEARANCE_M disc); the
-    start and the goal only need to be clear of the robot's body (0.35 m): the room gateway lets
-    a start inside the margin escape, and parks at the goal."""
-    for p in (start, goal):
-        if room.clearance(p[0], p[1], 0.35, extra) <= 0:
-            return None
+    start only needs to be clear of the robot's body (0.35 m): the room gateway lets a start
+    inside the margin escape.  A goal needs the whole ROBOT_CLEARANCE_M: the gateway refuses one
+    inside its margin (random:13 put the left service point 0.40 m from the dresser, the camera
+    saw 0.39 m, and the robot was never sent)."""
+    if room.clearance(start[0], start[1], ROBOT_RADIUS_M, extra) <= 0:
+        return None
+    if room.clearance(goal[0], goal[1], ROBOT_CLEARANCE_M, extra) <= 0:
+        return None
     grid = _clearance_grid(room, extra, ROBOT_CLEARANCE_M) > 0
     ny, nx = grid.shape
     free = grid.tolist()  # rows of bools: indexing them is what the search does most
