@@ -180,6 +180,8 @@ def protocol_bench() -> None:
     board = captures.load_samples(n)
     print(f"# {n} frames each; line rate = 115200 baud 8N1 = {captures.LINE_RATE_BPS:,.0f} B/s")
     print(f"# LOAD_SAMPLE frame on the wire: {len(board) // n} bytes")
+    results.figure("protocol.load_sample_bytes", len(board) / n, "bytes")
+    results.figure("protocol.line_fps", captures.LINE_RATE_BPS / (len(board) / n), "frames/s")
     loop, _ = best_of(byte_loop(board))
     secs, frames = best_of(board_decode(board))
     report("CPython board LOAD_SAMPLE decode", frames, len(board), secs, loop, "board")
