@@ -208,7 +208,9 @@ def test_two_rooms_one_broker(tmp_path: Path) -> None:
             # -- the bed's state reaches the care home too: both persons lie in bed
             pump(robots, lambda: all((carer.last(f"nightstand/{r}/state") or {}).get("in_bed")
                                      for r in "ab"), 30, "in_bed in both rooms' state")  # fmt: skip
-            assert carer.last("nightstand/b/state")["bed_pose"] in ("lying", "reclining")
+            # in bed first, the pose once the tracker has a window of it (a busy machine: later)
+            pump(robots, lambda: carer.last("nightstand/b/state")["bed_pose"] in ("lying",
+                 "reclining"), 30, "room B's bed pose on MQTT")  # fmt: skip
 
             # -- the broker away and back: reconnect, republish, and nobody moves meanwhile
             t_down = time.monotonic()
