@@ -19,6 +19,7 @@ import math
 import statistics
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import cv2
 import numpy as np
@@ -37,7 +38,7 @@ from sim_devices.world.room import Room, default_room
 FRAMES = 60
 
 
-def per_frame_ms(fn: Callable[[np.ndarray], object], frames: list[np.ndarray]) -> float:
+def per_frame_ms(fn: Callable[[Any], object], frames: list) -> float:
     """Median over the frames of the best of three runs each (a busy machine shows up less)."""
     times = []
     for f in frames:

@@ -9,13 +9,11 @@ the emulated camera).  Both on the same 640x480 frames, the robot moving, one ch
 
 from __future__ import annotations
 
-import math
-import statistics
-import time
 from collections.abc import Callable
 
 import numpy as np
 
+from bench.vision import per_frame_ms
 from host.room.web import ROADMAP_EVERY_S
 from host.room.web_draw import Overlay, Scene, encode_jpeg, roadmap_cells
 from host.vision.background import Reference
@@ -34,15 +32,8 @@ CLEARANCE_M = 0.40  # robot radius + margin, the room template's
 
 
 def median_ms(fn: Callable[[int], object], n: int) -> float:
-    times = []
-    for k in range(n):
-        best = math.inf
-        for _ in range(3):
-            t0 = time.perf_counter()
-            fn(k)
-            best = min(best, time.perf_counter() - t0)
-        times.append(best)
-    return statistics.median(times) * 1000
+    """Median over n calls fn(0..n-1) of the best of three each (the vision bench's timing)."""
+    return per_frame_ms(fn, list(range(n)))
 
 
 def main() -> None:
