@@ -176,6 +176,42 @@ def test_follower_holds_on_stale_pose_or_fix_and_resumes():
     assert v > 0 and f.state == "following"
 
 
+def _changes(f):
+    out = []
+    for ev in f.events():
+        assert isinstance(ev, F.FollowerChanged)
+        out.append((ev.old, ev.new, ev.reason))
+    return out
+
+
+def test_follower_says_each_change_once_as_an_event():
+    f = PathFollower(max_pose_age_s=0.5, max_fix_age_s=2.0)
+    assert f.events() == () and f.update(0.0, None, None) == (0.0, 0.0) and f.events() == ()
+    f.set_path([(0, 0), (3, 0)])
+    assert _changes(f) == [("idle", "following", "")]
+    pose = (0.0, 0.0, 0.0)
+    for k in range(5):  # a hold that goes on is said once, when it began
+        f.update(0.1 * k, pose, 0.1 * k, None)
+    f.update(0.6, pose, 0.6, -5.0)  # its reason changed: said again
+    assert _changes(f) == [("following", "holding", "no_fix"),
+                           ("holding", "holding", "fix_stale")]  # fmt: skip
+    f.update(0.7, pose, 0.7, 0.7)
+    assert _changes(f) == [("holding", "following", "")]
+    f.set_path([(0, 0), (2, 0)])  # a new path while following
+    f.stop("motors_disabled")
+    assert _changes(f) == [("following", "following", ""), ("following", "stopped",
+                                                             "motors_disabled")]  # fmt: skip
+    f.set_path([(0, 0), (1, 0), (1, 1)], goal_heading=-math.pi / 2)
+    f.events()
+    simulate(f, (0.0, 0.0, 0.0), 30.0)
+    assert _changes(f) == [("following", "turning", ""), ("turning", "arrived", "")]
+    f.set_path([(2, 2), (3, 2)])
+    fresh(f, 99.0, (0.0, 0.0, 0.0))
+    assert _changes(f)[-1] == ("following", "stopped", "off_path")
+    assert f.stats.as_dict() == {"paths": 4, "arrivals": 1, "holds": 1, "stops": 1,
+                                 "off_path": 1}  # fmt: skip
+
+
 def test_follower_stops_off_path_far_start_and_on_command():
     f = PathFollower(max_off_path_m=0.3)
     f.set_path([(0, 0), (3, 0)])

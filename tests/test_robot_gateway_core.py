@@ -285,19 +285,34 @@ def test_board_events_become_nightstand_events_but_not_those_of_a_reset() -> Non
     M = r.M
     E = M.ENUMS["NightstandEvent"]
     app = r.app
-    app.board_event("DOOR_STATE", {"position": M.DOOR_POSITION_CLOSED, "cause": M.CAUSE_RESET,
-                                   "pulse_us": 0}, 1.0)  # fmt: skip
-    app.board_event("DOOR_STATE", {"position": M.DOOR_POSITION_OPEN,
-                                   "cause": M.CAUSE_IR_TOUCH, "pulse_us": 2000}, 1.1)  # fmt: skip
-    app.board_event("TRAY_STATE", {"selected": 1, "tray": 1, "motion": M.TRAY_MOTION_CW,
-                                   "cause": M.CAUSE_NUNCHUCK}, 1.2)  # fmt: skip
-    app.board_event("TRAY_STATE", {"selected": 1, "tray": 1, "motion": M.TRAY_MOTION_STOP,
-                                   "cause": M.CAUSE_NUNCHUCK}, 1.3)  # fmt: skip
-    app.board_event("LIFT_STATE", {"motion": M.LIFT_MOTION_UP, "limits": 0,
-                                   "cause": M.CAUSE_NUNCHUCK}, 1.4)  # fmt: skip
-    app.board_event("FAULT", {"code": M.FAULT_CODE_IR_SENSOR, "active": 1, "detail": 0}, 1.5)
-    app.board_event("FAULT", {"code": M.FAULT_CODE_IR_SENSOR, "active": 0, "detail": 0}, 1.6)
-    app.board_event("RESET", {}, 1.7)
+    from host.boards.session import READY, Fault, NoHello, StateChanged, Telemetry
+    from protocol.wire.frame import Frame
+
+    def telemetry(name, fields, cls=Telemetry):
+        msg_id = M.message_id(name)
+        return cls(Frame(0, msg_id, M.encode(msg_id, fields)), fields)
+
+    fault = {"code": M.FAULT_CODE_IR_SENSOR, "active": 1, "detail": 0}
+    events = [
+        telemetry("DOOR_STATE", {"position": M.DOOR_POSITION_CLOSED, "cause": M.CAUSE_RESET,
+                                 "pulse_us": 0}),
+        telemetry("DOOR_STATE", {"position": M.DOOR_POSITION_OPEN, "cause": M.CAUSE_IR_TOUCH,
+                                 "pulse_us": 2000}),
+        telemetry("TRAY_STATE", {"selected": 1, "tray": 1, "motion": M.TRAY_MOTION_CW,
+                                 "cause": M.CAUSE_NUNCHUCK}),
+        telemetry("TRAY_STATE", {"selected": 1, "tray": 1, "motion": M.TRAY_MOTION_STOP,
+                                 "cause": M.CAUSE_NUNCHUCK}),
+        telemetry("LIFT_STATE", {"motion": M.LIFT_MOTION_UP, "limits": 0,
+                                 "cause": M.CAUSE_NUNCHUCK}),
+        telemetry("FAULT", fault, Fault),
+        telemetry("FAULT", dict(fault, active=0), Fault),
+        # the first READY and a handshake's chatter are not the room's business; a restart is
+        StateChanged("HANDSHAKE", READY, "HELLO checked"),
+        NoHello("no HELLO within 3 s"),
+        StateChanged(READY, READY, "the board restarted", restarted=True),
+    ]  # fmt: skip
+    for i, ev in enumerate(events):
+        app.board_event(ev, 1.0 + 0.1 * i)
     r._drain()
     got = [(f["event"], f["value"], f["cause"]) for _, n, f in r.sent if n == "NIGHTSTAND_EVENT"]
     # each event in NIGHTSTAND_COPIES copies back to back (telemetry: one may be lost)

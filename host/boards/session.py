@@ -36,6 +36,12 @@ from protocol.wire.frame import Frame, FrameDecoder, encode_frame
 from protocol.wire.handshake import check_hello, describe
 from protocol.wire.link import CommandDone, CommandFailed, Link, Received
 
+# The events this session makes (their own module: RobotApp consumes them without the session).
+from .events import Fault, NoHello, StateChanged, Telemetry
+
+__all__ = ["BoardSession", "BoardSessionError", "Fault", "NoHello", "SessionStats", "StateChanged",
+           "Telemetry", "TRANSITIONS", "PORT_DOWN", "HANDSHAKE", "READY", "REFUSED"]  # fmt: skip
+
 # -- states ---------------------------------------------------------------------------------------
 PORT_DOWN = "PORT_DOWN"  # the port is not open (not yet, or unplugged)
 HANDSHAKE = "HANDSHAKE"  # the port is open; asking for HELLO
@@ -77,62 +83,6 @@ class BoardSessionError(ProtocolError):
     def __init__(self, reason: str) -> None:
         super().__init__(reason)
         self.reason = reason
-
-
-# -- events ---------------------------------------------------------------------------------------
-class StateChanged:
-    """The session moved from `old` to `new` because of `reason`.  On entering READY `hello`
-    holds the board's HELLO fields (and `restarted` is True when it was READY before); on
-    entering REFUSED `error` holds the refusal (SchemaMismatchError or WrongBoardError)."""
-
-    def __init__(self, old: str, new: str, reason: str, hello: dict | None = None,
-                 error: ProtocolError | None = None, restarted: bool = False) -> None:  # fmt: skip
-        self.old = old
-        self.new = new
-        self.reason = reason
-        self.hello = hello
-        self.error = error
-        self.restarted = restarted
-
-    def __repr__(self) -> str:
-        return f"StateChanged({self.old} -> {self.new}: {self.reason})"
-
-
-class NoHello:
-    """No HELLO within hello_timeout_s of the port opening (once per handshake)."""
-
-    def __init__(self, reason: str) -> None:
-        self.reason = reason
-
-    def __repr__(self) -> str:
-        return f"NoHello({self.reason})"
-
-
-class Telemetry:
-    """A message from the board: its name, id, decoded fields and the frame."""
-
-    def __init__(self, frame: Frame, fields: dict) -> None:
-        self.frame = frame
-        self.msg_id = frame.msg_id
-        self.name = M.NAMES[frame.msg_id]
-        self.fields = fields
-
-    def __repr__(self) -> str:
-        return f"Telemetry({self.name}, {self.fields})"
-
-
-class Fault(Telemetry):
-    """A FAULT message: `code_name` (EEPROM, HX711_MISSING ...), `active`, `detail`."""
-
-    def __init__(self, frame: Frame, fields: dict) -> None:
-        super().__init__(frame, fields)
-        self.code = fields["code"]
-        self.code_name = M.enum_name("FaultCode", self.code) or f"fault {self.code}"
-        self.active = bool(fields["active"])
-        self.detail = fields["detail"]
-
-    def __repr__(self) -> str:
-        return f"Fault({self.code_name}, active={self.active}, detail={self.detail})"
 
 
 class SessionStats:

@@ -4,7 +4,7 @@
     app.base_connecting(now)                  # before every (re)open / handshake of the base
     app.base_event(ev, now)                   # BaseSession events: Connected, Odometry, Lost, ...
     app.radio_event(ev, now)                  # RadioEndpoint events (RadioMessage, Dropped, ...)
-    app.board_event(name, fields, now)        # the nightstand board: DOOR_STATE, ..., FAULT, RESET
+    app.board_event(ev, now)                  # BoardSession events of the nightstand board
     app.tick(now)                             # at least at app.next_deadline()
     app.shutdown(now, why)                    # SIGINT, SIGTERM, an exception: stopped for good
 then the adapter carries out what the core asks, after every call:
@@ -20,11 +20,13 @@ supervisor's `state` (init, connecting, stopped, holding, driving, shutdown): th
 commands reach the base only while it is DRIVING; every way out of DRIVING stops the base at once
 (`halt_now`) and says why.  An accepted path is the room's GO; a STOP or a base (re)connect
 drops it, so a trip resumes only when the room sends a path again.  Nothing here reads a clock or
-touches a port.
+touches a port.  The follower's FollowerChanged events are what the room hears of the trip (a
+ROBOT_POSE at once, the log's "path" and "arrived" lines, the trip's figures).
 """
 
 import math
 
+from host.boards.events import Fault, StateChanged, Telemetry
 from host.radio.endpoint import Dropped, ForgeryAlarm, PeerRestarted, RadioMessage
 from host.radio.paths import PathReady, PathReceiver, PathRejected, status_name
 from host.radio.telemetry import (
@@ -39,7 +41,7 @@ from protocol.wire import messages as M
 from . import follower as F
 from . import safety as S
 from .base import Connected, Lost, MotorsDisabled, Odometry
-from .follower import PathFollower
+from .follower import FollowerChanged, PathFollower
 from .odometry import PoseFusion
 
 ROBOT_POSE_PERIOD_S = 0.2  # the contract: ROBOT_POSE every 0.2 s
@@ -200,7 +202,6 @@ class RobotApp:
         self._logs = []
         self._now = None
         self._next_pose = 0.0
-        self._fol_state = self.follower.state
         self._tray = None  # (selected, motion of the selected tray) last reported
         self._last_odo = None  # [x, y] odometry, for the trip's distance
         self._odo_len = 0.0
@@ -252,6 +253,7 @@ class RobotApp:
         """A STOP or a reconnect: the path is given up; only a new path from the room drives."""
         if self.follower.has_path:
             self.follower.stop(why)
+            self._follower_events(now)
         self._end_trip(now, why)
 
     # -- inputs ----------------------------------------------------------------------------------
@@ -351,6 +353,7 @@ class RobotApp:
             pts = p.points
             self._end_trip(now, "superseded")
             self.follower.set_path(pts, goal_heading=p.goal_theta)
+            self._follower_events(now)
             self.path_id = p.path_id
             # the room's speed for this path, never above the configured top speed
             self.path_speed = min(p.max_speed, self.max_speed) if p.max_speed else self.max_speed
@@ -362,36 +365,41 @@ class RobotApp:
             self.counters["paths_refused"] += 1
             self._log("path", status_name(p.status), {"path_id": p.path_id, "state": "rejected"})
 
-    def board_event(self, name, fields, now):
-        """A nightstand board message (or "RESET" after it restarted): NIGHTSTAND_EVENT out."""
+    def board_event(self, ev, now):
+        """A BoardSession event of the nightstand board: its Telemetry (DOOR_STATE, TRAY_STATE,
+        LIFT_STATE), a Fault, or the StateChanged of a restart become NIGHTSTAND_EVENTs; the
+        rest (handshake, commands) is not the room's business."""
         self._now = now
-        f = fields
         E = M.ENUMS["NightstandEvent"]
         out = []
-        if name == "FAULT":
-            if f["active"]:
-                out.append((E["BOARD_FAULT"], f["code"], M.CAUSE_FAULT))
-        elif name == "RESET":
-            out.append((E["BOARD_RESET"], 0, M.CAUSE_RESET))
-        elif f.get("cause", M.CAUSE_RESET) != M.CAUSE_RESET:
-            cause = f["cause"]
-            if name == "DOOR_STATE":
+        if isinstance(ev, Fault):
+            if ev.active:
+                out.append((E["BOARD_FAULT"], ev.code, M.CAUSE_FAULT))
+        elif isinstance(ev, StateChanged):
+            if ev.restarted:  # READY again without asking: the board reset
+                out.append((E["BOARD_RESET"], 0, M.CAUSE_RESET))
+        elif isinstance(ev, Telemetry):
+            f = ev.fields
+            cause = f.get("cause", M.CAUSE_RESET)
+            if cause == M.CAUSE_RESET:
+                pass  # the board's state after its boot, not something a person did
+            elif ev.msg_id == M.DOOR_STATE:
                 pos = f["position"]
                 if pos == M.DOOR_POSITION_OPEN:
                     out.append((E["DOOR_OPENED"], pos, cause))
                 elif pos == M.DOOR_POSITION_CLOSED:
                     out.append((E["DOOR_CLOSED"], pos, cause))
-            elif name == "TRAY_STATE":
+            elif ev.msg_id == M.TRAY_STATE:
                 sel, motion = f["selected"], f["motion"]
                 last = self._tray
                 if last is None or last[0] != sel:
                     out.append((E["TRAY_SELECTED"], sel, cause))
                 if f["tray"] == sel and (last is None or last[1] != motion or last[0] != sel):
-                    ev = E["TRAY_STOPPED"] if motion == M.TRAY_MOTION_STOP else E["TRAY_TURNING"]
-                    out.append((ev, sel, cause))
+                    kind = E["TRAY_STOPPED"] if motion == M.TRAY_MOTION_STOP else E["TRAY_TURNING"]
+                    out.append((kind, sel, cause))
                 if f["tray"] == sel:
                     self._tray = (sel, motion)
-            elif name == "LIFT_STATE":
+            elif ev.msg_id == M.LIFT_STATE:
                 if f["motion"] == M.LIFT_MOTION_STOP:
                     out.append((E["LIFT_STOPPED"], f["limits"], cause))
                 else:
@@ -440,20 +448,23 @@ class RobotApp:
                 self.trip = [self.path_id, now, self._odo_len]
         else:
             self.velocity = (0, 0)
-        state = self.follower.state
-        if state != self._fol_state:
-            self._fol_state = state
-            fields = {"path_id": self.path_id, "state": state}
-            if state == F.ARRIVED:
+        self._follower_events(now)
+        if now >= self._next_pose and pose is not None:
+            self._next_pose = now + ROBOT_POSE_PERIOD_S
+            self._send_pose(now, pose)
+
+    def _follower_events(self, now):
+        for ev in self.follower.events():
+            if not isinstance(ev, FollowerChanged):
+                continue
+            fields = {"path_id": self.path_id, "state": ev.new}
+            if ev.new == F.ARRIVED:
                 self._end_trip(now, "arrived")
                 if self.last_trip is not None:
                     fields.update(self.last_trip)
                 self._log("arrived", "at the path's end", {"path_id": self.path_id})
-            self._log("path", self.follower.reason, fields)
+            self._log("path", ev.reason, fields)
             self._next_pose = now  # the room hears of it at once
-        if now >= self._next_pose and pose is not None:
-            self._next_pose = now + ROBOT_POSE_PERIOD_S
-            self._send_pose(now, pose)
 
     def _end_trip(self, now, why):
         trip = self.trip

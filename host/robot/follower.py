@@ -3,7 +3,8 @@
     follower = PathFollower(max_v=0.3, max_w=1.0)
     follower.set_path([(x0, y0), (x1, y1), ...], goal_heading=None)   # metres, world frame
     v, w = follower.update(now, pose, pose_time, fix_time)           # m/s, rad/s
-    follower.state, follower.reason
+    for ev in follower.events(): ...                                 # FollowerChanged
+    follower.state, follower.reason, follower.stats
 
 `pose` is (x, y, theta) in the world frame (PoseFusion.pose) valid at `pose_time`; `fix_time` is
 when the last absolute fix was taken (PoseFusion.fix_time), or None.  All times on one clock.
@@ -43,13 +44,21 @@ One state variable, `state`, moved only through TRANSITIONS (by `_go`):
     FOLLOWING | TURNING --arrive--> ARRIVED
 
 The two holding states are what a hold resumes (the way there, or the final turn): the state
-says it, not a second variable.  Errors (PathError for a bad path or goal, FollowerError for a
-bad setting or a transition the table does not have) carry a short `reason` word.
+says it, not a second variable.  Events (`events()` returns and clears them, oldest first):
+FollowerChanged(old, new, reason) for every transition, except a doubt that goes on unchanged
+(the same hold for the same reason on every update).  `stats` (FollowerStats, the counters
+shape) counts paths, arrivals, holds, stops and off-path stops.  Errors (PathError for a bad
+path or goal, FollowerError for a bad setting or a transition the table does not have) carry a
+short `reason` word.
 """
 
 import math
 
+from protocol.wire.stats import Counters
+
 from .angles import finite, wrap_angle
+
+_NOTHING = ()
 
 # -- states (the one state variable's values) -----------------------------------------------------
 IDLE = "idle"  # no path yet
@@ -120,6 +129,27 @@ class PathError(FollowerError):
         FollowerError.__init__(self, "bad_path", message)
 
 
+# -- events ---------------------------------------------------------------------------------------
+class FollowerChanged:
+    """The follower went from `old` to `new` (a state above) because of `reason` ("" when there
+    is nothing to say: a new path, the goal reached, a doubt cleared)."""
+
+    def __init__(self, old, new, reason):
+        self.old = old
+        self.new = new
+        self.reason = reason
+
+    def __repr__(self):
+        return "FollowerChanged(%s -> %s: %s)" % (self.old, self.new, self.reason)
+
+
+class FollowerStats(Counters):
+    NAMES = ("paths", "arrivals", "holds", "stops", "off_path")
+
+    def __init__(self):
+        Counters.__init__(self, self.NAMES)
+
+
 class PathFollower:
     """Pure pursuit with limits and safety stops; see the module docstring."""
 
@@ -182,6 +212,8 @@ class PathFollower:
         self.brake = max_accel if brake is None else brake
         self.state = IDLE
         self.reason = "no_path"
+        self.stats = FollowerStats()
+        self._events = []
         self.off_path_m = 0.0
         self.remaining_m = 0.0
         self._pts = None
@@ -253,14 +285,37 @@ class PathFollower:
         """The last (v, w) returned."""
         return (self._v, self._w)
 
+    def events(self):
+        """What happened since the last call, oldest first (nothing allocated when empty)."""
+        out = self._events
+        if not out:
+            return _NOTHING
+        self._events = []
+        return out
+
     # -- the machine ----------------------------------------------------------------------------
     def _go(self, what, reason):
-        new = TRANSITIONS.get((self.state, what))
+        old = self.state
+        new = TRANSITIONS.get((old, what))
         if new is None:
             raise FollowerError("bad_transition", "path follower: %s is not possible in %s"
-                                % (what, self.state))  # fmt: skip
+                                % (what, old))  # fmt: skip
+        if what == DOUBT and new == old and reason == self.reason:
+            return  # the same hold goes on: said once, when it began
+        st = self.stats
+        if what == SET_PATH:
+            st.paths += 1
+        elif what == ARRIVE:
+            st.arrivals += 1
+        elif what == STOP:
+            st.stops += 1
+        elif what == OFF_PATH:
+            st.off_path += 1
+        elif what == DOUBT and new != old:
+            st.holds += 1
         self.state = new
         self.reason = reason
+        self._events.append(FollowerChanged(old, new, reason))
 
     def _halt(self, what, reason):
         """(0, 0) now, after the transition `what` (None: the state stays as it is)."""

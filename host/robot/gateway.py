@@ -23,7 +23,6 @@ import time
 from typing import Any
 
 from host import logs
-from host.boards.session import READY, Fault, StateChanged, Telemetry
 from host.gateway.service import Service
 from host.radio.endpoint import ROBOT_LINK_ID, ROOM_LINK_ID, PeerLearningEndpoint
 from host.radio.serial_io import RadioSerial
@@ -150,12 +149,7 @@ class RobotGateway:
 
     def _on_board(self, ev: Any) -> None:
         now = self.clock()
-        if isinstance(ev, Fault):
-            self.app.board_event("FAULT", ev.fields, now)
-        elif isinstance(ev, Telemetry):
-            self.app.board_event(ev.name, ev.fields, now)
-        elif isinstance(ev, StateChanged) and ev.new == READY and ev.restarted:
-            self.app.board_event("RESET", {}, now)
+        self.app.board_event(ev, now)
         self._apply(now)
 
     def _on_core(self, eventtime: float) -> float:

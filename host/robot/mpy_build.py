@@ -12,10 +12,10 @@ source tree on the MicroPython import path.
 MicroPython packages live in one directory each: once `host` is found in build/mpy, `host.radio`
 must be there too.  So every MicroPython-compatible package the robot gateway can import is
 compiled, not only host/robot: host.config and host.gateway.settings (robot.json is read by the
-gateway's own reader), host.boards.session, and two stand-ins at the top of the tree for the
-`__future__` and `typing` imports of the board session.  The CPython-only adapters are left out
-(importing one under MicroPython must fail plainly, not half-work).  A module is recompiled when
-its source is newer than its .mpy or mpy-cross changed.
+gateway's own reader), host.boards.session and its events, and two stand-ins at the top of the
+tree for the `__future__` and `typing` imports of the board session.  The CPython-only adapters
+are left out (importing one under MicroPython must fail plainly, not half-work).  A module is
+recompiled when its source is newer than its .mpy or mpy-cross changed.
 
 `gateway_command(robot.toml, heap)` is the command line that runs the robot gateway under
 MicroPython (host/robot/mpy_main.py): the tree built, robot.json written beside the TOML.  It runs
@@ -40,7 +40,8 @@ DEFAULT_OUT = ROOT / "build" / "mpy"
 # the board session included.
 SOURCES = ("protocol/__init__.py", "protocol/wire", "host/__init__.py", "host/radio", "host/robot",
            "host/config.py", "host/gateway/__init__.py", "host/gateway/settings.py",
-           "host/boards/__init__.py", "host/boards/session.py")  # fmt: skip
+           "host/boards/__init__.py", "host/boards/events.py",
+           "host/boards/session.py")  # fmt: skip
 # Stand-ins for the two CPython modules the board session imports for its type hints; they go to
 # the top of the tree (build/mpy/typing.mpy).
 SHIMS = "host/robot/mpy_shims"

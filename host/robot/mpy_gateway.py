@@ -10,7 +10,7 @@ import select
 import sys
 import time
 
-from host.boards.session import READY, BoardSession, Fault, NoHello, StateChanged, Telemetry
+from host.boards.session import READY, BoardSession, Fault, NoHello, StateChanged
 from host.radio.endpoint import ROBOT_LINK_ID, ROOM_LINK_ID, PeerLearningEndpoint
 from protocol.wire import messages as M
 from protocol.wire import xbee as X
@@ -209,8 +209,6 @@ class Gateway:
                                device="nightstand", old=ev.old, new=ev.new)  # fmt: skip
                 self._device("nightstand", self.board_port.path, ev.new == READY, ev.new,
                              ev.reason)  # fmt: skip
-                if ev.new == READY and ev.restarted:
-                    self.app.board_event("RESET", {}, now)
             elif isinstance(ev, NoHello):
                 self.log.event("no_hello", ev.reason, 30, device="nightstand")
             elif isinstance(ev, Fault):
@@ -222,9 +220,7 @@ class Gateway:
                     active=ev.active,
                     detail=ev.detail,
                 )
-                self.app.board_event("FAULT", ev.fields, now)
-            elif isinstance(ev, Telemetry):
-                self.app.board_event(ev.name, ev.fields, now)
+            self.app.board_event(ev, now)
 
     def _opened(self, port, now):
         self.log.event("port_open", "opened", device=port.path, opens=port.opens)
