@@ -167,3 +167,8 @@ def test_the_robot_config_reads_the_same_under_micropython():
     assert 'devices.pioneeer = "/dev/d": unknown option in [devices]' in errors[3]
     assert "unknown section [mision]" in errors[4]
     assert 'is nightstnd = "/dev/a" a misspelling of it?' in errors[5]
+    assert "follower.lookahead_m = 2.0: must be at most 1.5" in errors[6]
+    assert "base.baud = 4800: must be one of 9600, 19200, 38400, 57600, 115200" in errors[7]
+    assert "safety.bedside = [0, 1, 2]: must be four numbers" in errors[8]
+    assert "near_speed_mps = 0.25: must be at most [base] max_speed_mps (0.2)" in errors[9]
+    assert got["good"]["ok"]["follower"]["lookahead_m"] == 0.35

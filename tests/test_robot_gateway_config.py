@@ -36,6 +36,21 @@ def test_the_template_sections_are_read_and_reach_the_core(tmp_path):
     assert app.follower.max_fix_age_s == s.safety.fix_max_age_s
 
 
+def test_the_template_and_the_core_take_their_defaults_from_the_one_table():
+    """host/robot/options.py: the template shows each option at its default, and RobotApp
+    given no section runs on those defaults too."""
+    import tomllib
+
+    from host.robot import app as app_module
+    from host.robot.options import OPTIONS, defaults
+
+    shown = tomllib.loads(ROBOT_TOML)
+    for section, rows in OPTIONS.items():
+        for key, _kind, default, _a, _b in rows:
+            assert shown[section].get(key) == default, (section, key)  # bedside: commented out
+        assert app_module._section({}, section) == defaults(section)
+
+
 def test_sections_may_be_left_out(tmp_path):
     s = load_gateway_config(str(write(tmp_path, "")), "robot")
     assert s.base.max_speed_mps == 0.5 and s.follower.goal_tol_m == 0.03

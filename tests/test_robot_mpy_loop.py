@@ -1,7 +1,8 @@
 """The robot side's loop under the real `micropython` (256 KB heap) on the emulated Pioneer's pty.
 
 tests/mpy/check_robot_loop.py runs SerialPort + BaseSession + PoseFusion + PathFollower + the
-safety supervisor and speed governor in a MicroPython child; this test plays the room on its stdin
+safety supervisor and speed governor in a MicroPython child, on a robot.json read by the gateway's
+own reader; this test plays the room on its stdin
 (heartbeats, pose fixes of the emulator's *true* pose, delayed as the camera's are, the path, GO
 and STOP) and judges by the emulator's truth: where the base really is and how fast it really goes.
 """
@@ -35,7 +36,9 @@ class Child:
 
     def __init__(self, tmp_path, emu, **safety):
         mpy_build.build()
-        cfg = {"base": {"port": emu.path, "max_speed_mps": 0.5}, "safety": safety}
+        cfg = {"devices": {"pioneer": emu.path, "nightstand": "/dev/null",
+                           "xbee_robot": "/dev/null"},
+               "radio": {}, "base": {"max_speed_mps": 0.5}, "safety": safety}  # fmt: skip
         path = tmp_path / "robot.json"
         path.write_text(json.dumps(cfg))
         env = dict(os.environ, MICROPYPATH=str(mpy_build.DEFAULT_OUT))
@@ -248,13 +251,15 @@ def test_unplugged_base_is_reopened_with_backoff_and_does_not_resume(rig):
 def test_a_bad_config_is_one_line_and_exit_3(tmp_path):
     mpy_build.build()
     path = tmp_path / "robot.json"
-    path.write_text(json.dumps({"base": {"port": "/dev/null", "max_speed_mps": 3.0}}))
+    path.write_text(json.dumps({"devices": {"pioneer": "/dev/null", "nightstand": "/dev/null",
+                                            "xbee_robot": "/dev/null"},
+                                "radio": {}, "base": {"max_speed_mps": 3.0}}))  # fmt: skip
     env = dict(os.environ, MICROPYPATH=str(mpy_build.DEFAULT_OUT))
     proc = subprocess.run(
         [micropython_exe(), "-X", f"heapsize={HEAP}", str(SCRIPT), str(path)],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=30,
     )  # fmt: skip
     assert proc.returncode == 3, proc.stderr
-    assert json.loads(proc.stdout) == {
-        "config_error": "robot.json: [base] max_speed_mps = 3.0: must be in 0.05..1.5"
-    }
+    # the gateway's own reader and message (host/robot/options.py: at most 1.0 m/s)
+    assert json.loads(proc.stdout) == {"config_error": f"{path}: base.max_speed_mps = 3.0: "
+                                                       "must be at most 1.0"}  # fmt: skip

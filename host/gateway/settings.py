@@ -9,10 +9,13 @@ Devices are named as `nightstand sim --devices-out` names them, so its `[devices
 pasted into a config, or pointed at with `devices_file = "devices.toml"`: a device map describes
 the whole home, and each gateway takes its own devices from it.
 
-MicroPython-compatible (the robot gateway may read its config under MicroPython).
+The robot's own sections ([base], [safety], [follower]) are read from the one table of its
+options, host/robot/options.py.  MicroPython-compatible (the robot gateway may read its config
+under MicroPython).
 """
 
 from host.config import ConfigError
+from host.robot.options import CHOICE, NUMBER, OPTIONS
 
 ROOM_DEVICES = ("bedsense", "xbee_room", "camera")
 ROBOT_DEVICES = ("nightstand", "pioneer", "xbee_robot")
@@ -29,7 +32,6 @@ SERIAL_SCHEMES = ("spy", "socket", "rfc2217", "loop", "alt", "hwgrep")
 XBEE_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400)
 RADIO_PROTOCOLS = ("zigbee", "802.15.4")
 LOG_LEVELS = ("debug", "info", "warning", "error")
-P2OS_BAUDS = (9600, 19200, 38400, 57600, 115200)  # the Pioneer's serial rates
 
 
 class Settings:
@@ -223,64 +225,40 @@ def read_room(config):
     return _read_room_sections(config, s)
 
 
-def _read_base(config):
-    sec = config.optional_section("base")
-    b = Settings()
-    b.baud = sec.getint("baud", 9600)
-    if b.baud not in P2OS_BAUDS:
-        raise sec.error("baud", b.baud, "must be one of %s (the P2OS port's rate; 9600 on a "
-                        "P3-AT)" % ", ".join(str(v) for v in P2OS_BAUDS))  # fmt: skip
-    # The P3-AT's own limit is 1.2 m/s; indoors next to a person 1.0 is the most we allow.
-    b.max_speed_mps = sec.getfloat("max_speed_mps", 0.5, minval=0.05, maxval=1.0)
-    b.max_turn_dps = sec.getfloat("max_turn_dps", 60.0, minval=5.0, maxval=180.0)
-    b.stop_decel_mps2 = sec.getfloat("stop_decel_mps2", 0.6, minval=0.05, maxval=2.0)
-    return b
-
-
-def _read_safety(config, base):
-    sec = config.optional_section("safety")
-    s = Settings()
-    s.radio_timeout_s = sec.getfloat("radio_timeout_s", 0.5, minval=0.1, maxval=0.5)
-    s.fix_max_age_s = sec.getfloat("fix_max_age_s", 1.0, minval=0.2, maxval=2.0)
-    s.near_person_m = sec.getfloat("near_person_m", 1.0, minval=1.0, maxval=3.0)
-    s.near_speed_mps = sec.getfloat("near_speed_mps", 0.3, minval=0.05, maxval=0.3)
-    if s.near_speed_mps > base.max_speed_mps:
-        raise sec.error("near_speed_mps", s.near_speed_mps,
-                        "must be at most [base] max_speed_mps (%s)"
-                        % base.max_speed_mps)  # fmt: skip
-    s.ramp_m = sec.getfloat("ramp_m", 0.5, minval=0.05, maxval=3.0)
-    s.person_max_age_s = sec.getfloat("person_max_age_s", 1.0, minval=0.2, maxval=5.0)
-    box, given = sec._raw("bedside", None, "[x0, y0, x1, y1] in metres")
-    if given:
-        ok = isinstance(box, list) and len(box) == 4
-        for v in box if ok else ():
-            ok = ok and not isinstance(v, bool) and isinstance(v, (int, float)) and v == v
-        if not ok:
-            raise sec.error("bedside", box, "must be four numbers [x0, y0, x1, y1] (m): where "
-                            "the person may be when the room does not know")  # fmt: skip
-        box = [float(v) for v in box]
-    s.bedside = box
-    return s
-
-
-def _read_follower(config):
-    sec = config.optional_section("follower")
-    f = Settings()
-    f.lookahead_m = sec.getfloat("lookahead_m", 0.35, minval=0.1, maxval=1.5)
-    f.goal_tol_m = sec.getfloat("goal_tol_m", 0.03, minval=0.01, maxval=0.3)
-    f.heading_tol_rad = sec.getfloat("heading_tol_rad", 0.05, minval=0.01, maxval=0.5)
-    f.max_accel_mps2 = sec.getfloat("max_accel_mps2", 0.3, minval=0.05, maxval=1.0)
-    f.decel_mps2 = sec.getfloat("decel_mps2", 0.25, minval=0.05, maxval=1.0)
-    f.lateral_accel_mps2 = sec.getfloat("lateral_accel_mps2", 0.3, minval=0.05, maxval=1.0)
-    f.max_off_path_m = sec.getfloat("max_off_path_m", 0.4, minval=0.1, maxval=1.0)
-    return f
+def _read_options(config, section):
+    """One of the robot's sections, as host/robot/options.py defines its options."""
+    sec = config.optional_section(section)
+    out = Settings()
+    for key, kind, default, a, b in OPTIONS[section]:
+        if kind == NUMBER:
+            value = sec.getfloat(key, default, minval=a, maxval=b)
+        elif kind == CHOICE:
+            value = sec.getint(key, default)
+            if value not in a:
+                raise sec.error(key, value, "must be one of %s (%s)"
+                                % (", ".join(str(v) for v in a), b))  # fmt: skip
+        else:  # BOX
+            value, given = sec._raw(key, default, "[x0, y0, x1, y1] in metres")
+            if given:
+                ok = isinstance(value, list) and len(value) == 4
+                for v in value if ok else ():
+                    ok = ok and not isinstance(v, bool) and isinstance(v, (int, float)) and v == v
+                if not ok:
+                    raise sec.error(key, value, "must be four numbers [x0, y0, x1, y1] (m): %s" % b)
+                value = [float(v) for v in value]
+        setattr(out, key, value)
+    return out
 
 
 def read_robot(config):
     s = _read_common(config, "robot", ROBOT_DEVICES, ROOM_DEVICES)
-    s.base = _read_base(config)
-    s.safety = _read_safety(config, s.base)
-    s.follower = _read_follower(config)
+    s.base = _read_options(config, "base")
+    s.safety = _read_options(config, "safety")
+    s.follower = _read_options(config, "follower")
+    if s.safety.near_speed_mps > s.base.max_speed_mps:
+        raise config.section("safety").error(
+            "near_speed_mps", s.safety.near_speed_mps,
+            "must be at most [base] max_speed_mps (%s)" % s.base.max_speed_mps)  # fmt: skip
     return s
 
 

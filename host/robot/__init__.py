@@ -18,9 +18,10 @@ run unchanged on CPython and the `micropython` unix port; no numpy, dataclasses,
 - `mpy_main`           the robot gateway's main loop under MicroPython: the same RobotApp, base,
                        radio and board sessions on one select.poll loop (`mpy_gateway`), with its
                        state directory and logs (`mpy_state`); robot.json via the settings reader.
-- `config_mpy`         the earlier core check's robot.json (tests/mpy/check_robot_loop.py).
 - `mpy_port.SerialPort` a raw serial device (termios + select.poll), reopened with backoff: the
                        MicroPython stand-in for pyserial (also runs on CPython).
+- `options`            the robot's options (names, kinds, ranges, defaults) in one table: the
+                       settings reader reads robot.toml / robot.json by it, RobotApp's defaults.
 
 CPython only: `serial_io.BaseSerial` (pyserial adapter around BaseSession); `json_config`
 (robot.toml -> robot.json for mpy_main); `gateway.RobotGateway`

@@ -43,6 +43,7 @@ from . import safety as S
 from .base import Connected, Lost, MotorsDisabled, Odometry
 from .follower import FollowerChanged, PathFollower
 from .odometry import PoseFusion
+from .options import defaults
 
 ROBOT_POSE_PERIOD_S = 0.2  # the contract: ROBOT_POSE every 0.2 s
 CONTROL_PERIOD_S = 0.05  # the follower runs at least this often while a path is live
@@ -64,28 +65,6 @@ _STOP_REASONS = {
     "stop_command": M.STOP_REASON_HOST,
 }
 
-DEFAULTS = {
-    "base": {"max_speed_mps": 0.5, "max_turn_dps": 60.0, "stop_decel_mps2": 0.6},
-    "safety": {
-        "radio_timeout_s": 0.5,
-        "fix_max_age_s": 1.0,
-        "near_person_m": 1.0,
-        "near_speed_mps": 0.3,
-        "ramp_m": 0.5,
-        "person_max_age_s": 1.0,
-        "bedside": None,
-    },  # fmt: skip
-    "follower": {
-        "lookahead_m": 0.35,
-        "goal_tol_m": 0.03,
-        "heading_tol_rad": 0.05,
-        "max_accel_mps2": 0.3,
-        "decel_mps2": 0.25,
-        "lateral_accel_mps2": 0.3,
-        "max_off_path_m": 0.4,
-    },  # fmt: skip
-}
-
 
 def app_config(settings):
     """The core's plain config from the gateway's settings (host/gateway/settings.read_robot)."""
@@ -94,7 +73,7 @@ def app_config(settings):
 
 
 def _section(cfg, name):
-    out = dict(DEFAULTS[name])
+    out = defaults(name)  # the options' own defaults (host/robot/options.py)
     given = cfg.get(name) or {}
     for k in given:
         out[k] = given[k]

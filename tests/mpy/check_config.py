@@ -47,6 +47,28 @@ BAD = [
         "mision": {"x": 1},
     },
     {"devices": {"nightstnd": "/dev/a"}, "radio": {}},
+    # the robot's own sections, read by the one table of its options (host/robot/options.py)
+    {
+        "devices": {"nightstand": "/dev/a", "pioneer": "/dev/b", "xbee_robot": "/dev/c"},
+        "radio": {},
+        "follower": {"lookahead_m": 2.0},
+    },
+    {
+        "devices": {"nightstand": "/dev/a", "pioneer": "/dev/b", "xbee_robot": "/dev/c"},
+        "radio": {},
+        "base": {"baud": 4800},
+    },
+    {
+        "devices": {"nightstand": "/dev/a", "pioneer": "/dev/b", "xbee_robot": "/dev/c"},
+        "radio": {},
+        "safety": {"bedside": [0, 1, 2]},
+    },
+    {
+        "devices": {"nightstand": "/dev/a", "pioneer": "/dev/b", "xbee_robot": "/dev/c"},
+        "radio": {},
+        "base": {"max_speed_mps": 0.2},
+        "safety": {"near_speed_mps": 0.25},
+    },
 ]
 
 

@@ -3,17 +3,20 @@
     micropython tests/mpy/check_robot_loop.py robot.json
 
 Composes what the robot gateway's main loop stands on: SerialPort (host/robot/mpy_port.py) on the
-base's device path from the JSON config (host/robot/config_mpy.py), BaseSession, PoseFusion,
-PathFollower, SafetySupervisor and SpeedGovernor.  The room is played by the test on stdin, one
-line per message (the radio's stand-in: every line counts as a frame heard from the room):
+base's device path from robot.json, read by the gateway's own reader (host/gateway/settings.py,
+the robot's options as host/robot/options.py defines them; dropped from memory once read, as
+host/robot/mpy_main.py does), BaseSession, PoseFusion, PathFollower, SafetySupervisor and
+SpeedGovernor.  The room is played by the test on stdin, one line per message (the radio's
+stand-in: every line counts as a frame heard from the room):
   radio                       a heartbeat
   fix AGE X Y TH              a pose fix of an image taken AGE s ago (world frame)
   person AGE X Y              the person seen AGE s ago
   path GOAL_TH X0 Y0 X1 Y1 .. a path to follow (GOAL_TH "none" for no final heading)
   go | stop | quit
-stdout: one JSON object per line: {"ev": ...} on every state change and stop, {"st": ...} every
-0.1 s (time, supervisor state and reason, follower state, pose, command, speed limit, port), and
-["mem", ...] with the heap figures at the end under MicroPython.  Exits 0 after "quit" (the base
+stdout: one JSON object per line: {"ev": ...} on every state change and stop (the follower's from
+its FollowerChanged events), {"st": ...} every 0.1 s (time, supervisor state and reason, follower
+state, pose, command, speed limit, port), and ["mem", ...] with the heap figures at the end under
+MicroPython.  Exits 0 after "quit" (the base
 stopped and closed), 3 on a config error (its one line on stdout).
 """
 
@@ -24,7 +27,6 @@ import select
 import sys
 import time
 
-from host.robot import config_mpy
 from host.robot import safety as S
 from host.robot.base import BaseSession, Connected, Lost, Odometry
 from host.robot.follower import PathFollower
@@ -50,15 +52,26 @@ def out(obj):
     sys.stdout.write("\n")
 
 
-def main():
+def load(path):
+    """(pioneer device, [base], [safety]) from robot.json; the reader is then dropped."""
+    from host.config import ConfigError
+    from host.gateway.settings import load_gateway_config
+
     try:
-        cfg = config_mpy.load(sys.argv[1])
-    except config_mpy.ConfigError as e:
-        out({"config_error": str(e)})
+        s = load_gateway_config(path, "robot")
+    except ConfigError as e:
+        out({"config_error": e.reason})
         sys.exit(3)
-    b = cfg["base"]
-    sf = cfg["safety"]
-    port = SerialPort(b["port"], b["baud"], b["reopen_min_s"], b["reopen_max_s"])
+    got = (s.devices.pioneer, s.base.as_dict(), s.safety.as_dict())
+    for name in ("host.gateway.settings", "host.gateway", "host.config"):
+        sys.modules.pop(name, None)
+    gc.collect()
+    return got
+
+
+def main():
+    device, b, sf = load(sys.argv[1])
+    port = SerialPort(device, b["baud"], 0.2, 1.0)  # the main loop's backoff
     max_v = b["max_speed_mps"]
     session = BaseSession(
         max_v_mm_s=int(max_v * 1000),
@@ -162,10 +175,12 @@ def main():
         data = session.poll(now)
         if data:
             port.write(data, 200, now)
-        state = (sup.state_name, sup.reason, follower.state)
+        for ev in follower.events():  # FollowerChanged, the follower's only event
+            out({"ev": "follower", "t": now, "old": ev.old, "fol": ev.new, "why": ev.reason})
+        state = (sup.state_name, sup.reason)
         if state != last:
             last = state
-            out({"ev": "state", "t": now, "sup": state[0], "why": state[1], "fol": state[2]})
+            out({"ev": "state", "t": now, "sup": state[0], "why": state[1]})
         if now >= next_status:
             next_status = now + 0.1
             cmd_v = session.velocity
