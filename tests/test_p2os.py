@@ -452,6 +452,21 @@ def test_stream_garbage_counts_once_per_run():
         assert dec.stats.dropped_bytes == 2 * len(junk)
 
 
+def test_discard_forgets_a_half_packet_and_allocates_nothing():
+    dec = p2os.P2OSDecoder("client")
+    buffers = {id(dec._buf), id(dec._hi), id(dec._lo)}  # (the two sums swap on odd offsets)
+    half = p2os.vel(300)[:5]
+    for lead in (b"", b"\x00"):  # the kept bytes at an even and at an odd position
+        assert [d.name for d in dec.feed(lead + p2os.pulse() + half)] == ["PULSE"]
+        assert dec.pending == len(half)
+        dec.discard()  # a new connection attempt: what came before means nothing
+        assert dec.pending == 0
+        assert [d.name for d in dec.feed(p2os.stop() + p2os.vel(100))] == ["STOP", "VEL"]
+        assert dec.flush() == []
+    assert {id(dec._buf), id(dec._hi), id(dec._lo)} == buffers
+    assert dec.stats.errors == {"garbage": 1}  # the lead byte; the discarded half is not counted
+
+
 def test_directions_in_streams():
     stream = p2os.vel(100) + HAND_SIP + p2os.encode_sync2_reply("a", "b", "c")
     server = p2os.P2OSDecoder("server")

@@ -208,8 +208,6 @@ def test_follower_says_each_change_once_as_an_event():
     f.set_path([(2, 2), (3, 2)])
     fresh(f, 99.0, (0.0, 0.0, 0.0))
     assert _changes(f)[-1] == ("following", "stopped", "off_path")
-    assert f.stats.as_dict() == {"paths": 4, "arrivals": 1, "holds": 1, "stops": 1,
-                                 "off_path": 1}  # fmt: skip
 
 
 def test_follower_stops_off_path_far_start_and_on_command():

@@ -38,17 +38,21 @@ def test_the_template_sections_are_read_and_reach_the_core(tmp_path):
 
 def test_the_template_and_the_core_take_their_defaults_from_the_one_table():
     """host/robot/options.py: the template shows each option at its default, and RobotApp
-    given no section runs on those defaults too."""
+    given no config runs on those defaults too."""
     import tomllib
 
-    from host.robot import app as app_module
     from host.robot.options import OPTIONS, defaults
 
     shown = tomllib.loads(ROBOT_TOML)
     for section, rows in OPTIONS.items():
         for key, _kind, default, _a, _b in rows:
             assert shown[section].get(key) == default, (section, key)  # bedside: commented out
-        assert app_module._section({}, section) == defaults(section)
+    got = []
+    for app in (RobotApp(), RobotApp({name: defaults(name) for name in OPTIONS})):
+        fo = app.follower
+        got.append((app.max_speed, app.sup.radio_timeout_s, app.gov.near_m, app.gov.bedside,
+                    fo.lookahead_m, fo.max_off_path_m, fo.brake))  # fmt: skip
+    assert got[0] == got[1] == (0.5, 0.5, 1.0, None, 0.35, 0.4, 0.6)
 
 
 def test_sections_may_be_left_out(tmp_path):

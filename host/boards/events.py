@@ -8,7 +8,15 @@ Told apart with isinstance, never by name strings.
 from protocol.wire import messages as M
 
 
-class StateChanged:
+class BoardEvent:
+    """What every board event shares: a repr of its attributes (one function for all of them:
+    the robot gateway keeps these classes in a MicroPython heap)."""
+
+    def __repr__(self):
+        return "%s(%r)" % (type(self).__name__, self.__dict__)
+
+
+class StateChanged(BoardEvent):
     """The session moved from `old` to `new` because of `reason`.  On entering READY `hello`
     holds the board's HELLO fields (and `restarted` is True when it was READY before: the board
     reset); on entering REFUSED `error` holds the refusal (SchemaMismatchError or
@@ -22,21 +30,15 @@ class StateChanged:
         self.error = error
         self.restarted = restarted
 
-    def __repr__(self):
-        return "StateChanged(%s -> %s: %s)" % (self.old, self.new, self.reason)
 
-
-class NoHello:
+class NoHello(BoardEvent):
     """No HELLO within hello_timeout_s of the port opening (once per handshake)."""
 
     def __init__(self, reason):
         self.reason = reason
 
-    def __repr__(self):
-        return "NoHello(%s)" % (self.reason,)
 
-
-class Telemetry:
+class Telemetry(BoardEvent):
     """A message from the board: its name, id, decoded fields and the frame."""
 
     def __init__(self, frame, fields):
@@ -44,9 +46,6 @@ class Telemetry:
         self.msg_id = frame.msg_id
         self.name = M.NAMES[frame.msg_id]
         self.fields = fields
-
-    def __repr__(self):
-        return "Telemetry(%s, %r)" % (self.name, self.fields)
 
 
 class Fault(Telemetry):
@@ -58,6 +57,3 @@ class Fault(Telemetry):
         self.code_name = M.enum_name("FaultCode", self.code) or "fault %d" % self.code
         self.active = bool(fields["active"])
         self.detail = fields["detail"]
-
-    def __repr__(self):
-        return "Fault(%s, active=%s, detail=%s)" % (self.code_name, self.active, self.detail)

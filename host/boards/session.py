@@ -37,10 +37,7 @@ from protocol.wire.handshake import check_hello, describe
 from protocol.wire.link import CommandDone, CommandFailed, Link, Received
 
 # The events this session makes (their own module: RobotApp consumes them without the session).
-from .events import Fault, NoHello, StateChanged, Telemetry
-
-__all__ = ["BoardSession", "BoardSessionError", "Fault", "NoHello", "SessionStats", "StateChanged",
-           "Telemetry", "TRANSITIONS", "PORT_DOWN", "HANDSHAKE", "READY", "REFUSED"]  # fmt: skip
+from .events import Fault, NoHello, StateChanged, Telemetry  # noqa: F401 (importers take them here)
 
 # -- states ---------------------------------------------------------------------------------------
 PORT_DOWN = "PORT_DOWN"  # the port is not open (not yet, or unplugged)

@@ -41,9 +41,8 @@ from protocol.wire import messages as M
 from . import follower as F
 from . import safety as S
 from .base import Connected, Lost, MotorsDisabled, Odometry
-from .follower import FollowerChanged, PathFollower
+from .follower import PathFollower
 from .odometry import PoseFusion
-from .options import defaults
 
 ROBOT_POSE_PERIOD_S = 0.2  # the contract: ROBOT_POSE every 0.2 s
 CONTROL_PERIOD_S = 0.05  # the follower runs at least this often while a path is live
@@ -70,14 +69,6 @@ def app_config(settings):
     """The core's plain config from the gateway's settings (host/gateway/settings.read_robot)."""
     return {"base": settings.base.as_dict(), "safety": settings.safety.as_dict(),
             "follower": settings.follower.as_dict()}  # fmt: skip
-
-
-def _section(cfg, name):
-    out = defaults(name)  # the options' own defaults (host/robot/options.py)
-    given = cfg.get(name) or {}
-    for k in given:
-        out[k] = given[k]
-    return out
 
 
 # -- what the core asks the adapter to do ---------------------------------------------------------
@@ -136,9 +127,44 @@ class _Outbox:
 class RobotApp:
     def __init__(self, cfg=None):
         cfg = cfg or {}
-        b = _section(cfg, "base")
-        sf = _section(cfg, "safety")
-        fo = _section(cfg, "follower")
+        try:  # the settings reader gives every option
+            self._configure(cfg["base"], cfg["safety"], cfg["follower"])
+        except KeyError:
+            # A partial config (a script, a test): the rest from the table of options, imported
+            # only now (under MicroPython the table was dropped from memory with the reader).
+            from .options import defaults
+
+            full = []
+            for name in ("base", "safety", "follower"):
+                sec = defaults(name)
+                sec.update(cfg.get(name) or {})
+                full.append(sec)
+            self._configure(full[0], full[1], full[2])
+        self.fusion = PoseFusion()
+        self.clock = PeerClock()
+        self._out = _Outbox()
+        self.paths = PathReceiver(self._out)
+        self.halt_now = False
+        self.velocity = (0, 0)  # (mm/s, deg/s) for the base
+        self.limit = self.gov.near_speed
+        self.path_id = 0  # the path being followed (0: none)
+        self.path_speed = self.max_speed
+        self.mission = None  # the room's MissionState from its HEARTBEAT
+        self.last_fix = None  # (local time, x, y, theta, outcome)
+        self.counters = {"heartbeats": 0, "fixes": 0, "fixes_refused": 0, "persons": 0,
+                         "stops": 0, "paths": 0, "paths_refused": 0, "dropped": 0,
+                         "forgery_alarms": 0, "nightstand_events": 0}  # fmt: skip
+        self.trip = None  # [path_id, start time, odometry length at start] while driving a path
+        self.last_trip = None  # {"path_id", "distance_m", "duration_s", "avg_speed_mps"}
+        self._logs = []
+        self._now = None
+        self._next_pose = 0.0
+        self._tray = None  # (selected, motion of the selected tray) last reported
+        self._last_odo = None  # [x, y] odometry, for the trip's distance
+        self._odo_len = 0.0
+
+    def _configure(self, b, sf, fo):
+        """The supervisor, speed governor and follower from the base, safety, follower options."""
         self.max_speed = b["max_speed_mps"]
         self.sup = S.SafetySupervisor(sf["radio_timeout_s"], sf["fix_max_age_s"])
         self.gov = S.SpeedGovernor(
@@ -162,28 +188,6 @@ class RobotApp:
             max_off_path_m=fo["max_off_path_m"],
             max_fix_age_s=sf["fix_max_age_s"],
         )
-        self.fusion = PoseFusion()
-        self.clock = PeerClock()
-        self._out = _Outbox()
-        self.paths = PathReceiver(self._out)
-        self.halt_now = False
-        self.velocity = (0, 0)  # (mm/s, deg/s) for the base
-        self.limit = self.gov.near_speed
-        self.path_id = 0  # the path being followed (0: none)
-        self.path_speed = self.max_speed
-        self.mission = None  # the room's MissionState from its HEARTBEAT
-        self.last_fix = None  # (local time, x, y, theta, outcome)
-        self.counters = {"heartbeats": 0, "fixes": 0, "fixes_refused": 0, "persons": 0,
-                         "stops": 0, "paths": 0, "paths_refused": 0, "dropped": 0,
-                         "forgery_alarms": 0, "nightstand_events": 0}  # fmt: skip
-        self.trip = None  # [path_id, start time, odometry length at start] while driving a path
-        self.last_trip = None  # {"path_id", "distance_m", "duration_s", "avg_speed_mps"}
-        self._logs = []
-        self._now = None
-        self._next_pose = 0.0
-        self._tray = None  # (selected, motion of the selected tray) last reported
-        self._last_odo = None  # [x, y] odometry, for the trip's distance
-        self._odo_len = 0.0
 
     # -- what the adapter carries out ----------------------------------------------------------
     def take_radio(self):
@@ -433,9 +437,7 @@ class RobotApp:
             self._send_pose(now, pose)
 
     def _follower_events(self, now):
-        for ev in self.follower.events():
-            if not isinstance(ev, FollowerChanged):
-                continue
+        for ev in self.follower.events():  # FollowerChanged, the follower's only event
             fields = {"path_id": self.path_id, "state": ev.new}
             if ev.new == F.ARRIVED:
                 self._end_trip(now, "arrived")

@@ -395,7 +395,7 @@ class BaseSession:
     def _start_attempt(self, now, what):
         self._go(what)
         self._attempt += 1
-        self._decoder = p2os.P2OSDecoder("server")  # a half packet from before means nothing
+        self._decoder.discard()  # a half packet from before means nothing
         self._send(_CLOSE)
         self._send(_SYNC0)
         self._deadline = now + self.sync_timeout_s

@@ -4,7 +4,7 @@
     follower.set_path([(x0, y0), (x1, y1), ...], goal_heading=None)   # metres, world frame
     v, w = follower.update(now, pose, pose_time, fix_time)           # m/s, rad/s
     for ev in follower.events(): ...                                 # FollowerChanged
-    follower.state, follower.reason, follower.stats
+    follower.state, follower.reason
 
 `pose` is (x, y, theta) in the world frame (PoseFusion.pose) valid at `pose_time`; `fix_time` is
 when the last absolute fix was taken (PoseFusion.fix_time), or None.  All times on one clock.
@@ -46,15 +46,12 @@ One state variable, `state`, moved only through TRANSITIONS (by `_go`):
 The two holding states are what a hold resumes (the way there, or the final turn): the state
 says it, not a second variable.  Events (`events()` returns and clears them, oldest first):
 FollowerChanged(old, new, reason) for every transition, except a doubt that goes on unchanged
-(the same hold for the same reason on every update).  `stats` (FollowerStats, the counters
-shape) counts paths, arrivals, holds, stops and off-path stops.  Errors (PathError for a bad
+(the same hold for the same reason on every update).  Errors (PathError for a bad
 path or goal, FollowerError for a bad setting or a transition the table does not have) carry a
 short `reason` word.
 """
 
 import math
-
-from protocol.wire.stats import Counters
 
 from .angles import finite, wrap_angle
 
@@ -143,13 +140,6 @@ class FollowerChanged:
         return "FollowerChanged(%s -> %s: %s)" % (self.old, self.new, self.reason)
 
 
-class FollowerStats(Counters):
-    NAMES = ("paths", "arrivals", "holds", "stops", "off_path")
-
-    def __init__(self):
-        Counters.__init__(self, self.NAMES)
-
-
 class PathFollower:
     """Pure pursuit with limits and safety stops; see the module docstring."""
 
@@ -212,7 +202,6 @@ class PathFollower:
         self.brake = max_accel if brake is None else brake
         self.state = IDLE
         self.reason = "no_path"
-        self.stats = FollowerStats()
         self._events = []
         self.off_path_m = 0.0
         self.remaining_m = 0.0
@@ -302,17 +291,6 @@ class PathFollower:
                                 % (what, old))  # fmt: skip
         if what == DOUBT and new == old and reason == self.reason:
             return  # the same hold goes on: said once, when it began
-        st = self.stats
-        if what == SET_PATH:
-            st.paths += 1
-        elif what == ARRIVE:
-            st.arrivals += 1
-        elif what == STOP:
-            st.stops += 1
-        elif what == OFF_PATH:
-            st.off_path += 1
-        elif what == DOUBT and new != old:
-            st.holds += 1
         self.state = new
         self.reason = reason
         self._events.append(FollowerChanged(old, new, reason))

@@ -51,8 +51,9 @@ CORES = ("protocol.wire.messages", "protocol.wire.xbee", "protocol.wire.p2os", "
 
 # -- the config ------------------------------------------------------------------------------------
 def load_settings(path):
-    """robot.json through the gateway's own reader, as plain values; the reader is then
-    dropped from memory (it is needed only at start)."""
+    """robot.json through the gateway's own reader, as plain values; the reader and the table of
+    the robot's options (host/robot/options.py) are then dropped from memory (they are needed
+    only at start: RobotApp is given every option)."""
     from host.config import ConfigError
     from host.gateway.settings import load_gateway_config
 
@@ -83,11 +84,14 @@ def load_settings(path):
     }  # fmt: skip
     import host
 
-    for name in ("host.gateway.settings", "host.gateway", "host.config"):
+    for name in ("host.gateway.settings", "host.gateway", "host.config", "host.robot.options"):
         sys.modules.pop(name, None)
     for name in ("gateway", "config"):  # the package keeps its submodules as attributes too
         if name in host.__dict__:
             delattr(host, name)
+    robot = sys.modules["host.robot"]
+    if "options" in robot.__dict__:
+        delattr(robot, "options")
     return cfg
 
 

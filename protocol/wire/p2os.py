@@ -879,6 +879,14 @@ class P2OSDecoder:
         """Bytes held back waiting for the rest of a packet."""
         return self._n
 
+    def discard(self):
+        """Forget the bytes held back, uncounted (a new connection attempt: half a packet from
+        before it means nothing).  The buffers and the stats are kept: nothing is allocated, so
+        a base that reconnects again and again does not cut the heap up."""
+        self._n = 0
+        self._hi[0] = self._lo[0] = 0
+        self._in_garbage = False
+
     def flush(self):
         """End of stream (or an idle line): give up on the packet being waited for.
 

@@ -63,7 +63,7 @@ def load(path):
         out({"config_error": e.reason})
         sys.exit(3)
     got = (s.devices.pioneer, s.base.as_dict(), s.safety.as_dict())
-    for name in ("host.gateway.settings", "host.gateway", "host.config"):
+    for name in ("host.gateway.settings", "host.gateway", "host.config", "host.robot.options"):
         sys.modules.pop(name, None)
     gc.collect()
     return got
