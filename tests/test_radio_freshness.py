@@ -322,3 +322,22 @@ def test_rekey_every_ten_minutes_keeps_the_link_going():
         assert w.robot.sessions._in[1].sid != sid
         sid = w.robot.sessions._in[1].sid
     assert w.room.sessions.stats.handshakes == 4 and w.robot.stats.dropped == 0
+
+
+def test_a_room_that_lost_its_state_file_is_locked_out_only_until_its_old_session_is_quiet():
+    from host.radio.session import PEER_QUIET_S, SYN_RTO_MAX_S
+
+    w = Pair()
+    w.run(5)
+    w.room.command("STOP", {"reason": M.STOP_REASON_HOST}, w.now)
+    w.run(10)  # the old run's last frame: its session falls quiet from here
+    t_restart = w.now
+    w.saved["room"] = {"boot": w.saved["room"]["boot"] - 10}  # a lower boot, as after a lost file
+    w.restart_room()
+    w.room.command("STOP", {"reason": M.STOP_REASON_OBSTACLE}, w.now)
+    assert w.until(lambda: w.robot.sessions.stats.stale_syn >= 1, 100)  # not honoured at once
+    assert w.until(lambda: w.room.session_up, 400)
+    lockout = w.now - t_restart
+    assert PEER_QUIET_S - 0.2 < lockout < PEER_QUIET_S + SYN_RTO_MAX_S + 0.2, lockout
+    w.run(10)
+    assert w.stops == 2  # the new run's STOP waited for the session, inside its 2.5 s deadline

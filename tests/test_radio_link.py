@@ -18,6 +18,7 @@ from host.radio.endpoint import (
 )
 from host.radio.paths import PathDelivered, PathFailed, PathReady, PathReceiver, PathSender
 from host.radio.serial_io import RadioSerial
+from protocol.wire import envelope as E
 from protocol.wire import messages as M
 from protocol.wire import xbee as X
 from sim_devices.rf_channel import LatencyModel
@@ -224,3 +225,44 @@ def test_robot_unplugged_command_fails_clearly_then_works_again(gw):
     h2 = gw.room_ep.command("STOP", {"reason": M.STOP_REASON_HOST}, time.monotonic())
     gw.run_until(lambda: any(e.handle == h2 for e in gw.room_of(CommandDone)), 3, "STOP again")
     assert len(gw.stops) == 1
+
+
+def _syn_wires(written: list[bytes]) -> list[bytes]:
+    """The written API frames that carry a SYN of the room (a handshake request)."""
+    out = []
+    for wire in written:
+        for f in X.XBeeDecoder().feed(wire):
+            if f.name != "tx_request":
+                continue
+            o = E.open_signed(f.fields["data"], {1: E.Mac(K_ROOM)})
+            if o.control and E.parse_control(o.body)[0] == E.SYN:
+                out.append(wire)
+    return out
+
+
+def test_a_handshake_captured_in_the_rooms_previous_run_does_not_end_the_live_session(gw):
+    old_syn = _syn_wires(gw.room.written)[0]  # captured off the air in the room's first run
+    # The room restarts (a new boot from its persisted state) and makes the live session.
+    state = gw.room_ep.to_persist()
+    gw.room.close()
+    gw.room_ep = RadioEndpoint(K_ROOM, 1, {2: K_ROBOT}, ROBOT_ADDR64, peer="robot gateway",
+                               state=state)  # fmt: skip
+    gw.room = RadioSerial(gw.pair.paths[ROOM], gw.room_ep, record=True)
+    gw.sender = PathSender(gw.room_ep, max_rounds=10)
+    gw.run_until(lambda: gw.room_ep.session_up, 3, "the new room's session")
+    sessions = gw.robot_ep.sessions
+    live, made = sessions._in[1].sid, sessions.stats.sessions_made
+    handshakes = gw.room_ep.sessions.stats.handshakes
+    h = gw.room_ep.command("STOP", {"reason": M.STOP_REASON_HOST}, time.monotonic())
+    gw.run_until(lambda: any(e.handle == h for e in gw.room_of(CommandDone)), 3, "STOP")
+    # The old run's SYN, put back on the air at the robot (twice: a retry is no different).
+    for _ in range(2):
+        gw.room.write(old_syn)
+    gw.run_until(lambda: sessions.stats.stale_syn >= 2, 3, "the old SYN refused")
+    h = gw.room_ep.command("STOP", {"reason": M.STOP_REASON_OBSTACLE}, time.monotonic())
+    gw.run_until(lambda: any(e.handle == h for e in gw.room_of(CommandDone)), 3, "STOP 2")
+    # The live session carried on: no new session, no NOSESSION, no new handshake of the room.
+    assert sessions._in[1].sid == live and sessions.stats.sessions_made == made
+    assert sessions.stats.nosession_sent == 0 and gw.robot_ep.stats.stale_session == 0
+    assert gw.room_ep.sessions.stats.handshakes == handshakes
+    assert [s.fields["reason"] for s in gw.stops] == [M.STOP_REASON_HOST, M.STOP_REASON_OBSTACLE]

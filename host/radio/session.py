@@ -30,6 +30,11 @@ REKEY_S = 600.0  # a fresh handshake this often bounds the clock drift a session
 FUTURE_TOLERANCE_S = 0.05  # receiver clock vs the sender's estimate of it (jitter)
 DRIFT_PPM = 200  # two crystals of +-100 ppm
 NOSESSION_INTERVAL_S = 0.2  # at most one NOSESSION per peer this often (no amplification)
+# A SYN from an earlier boot of the peer than the one its live session was made for is refused
+# while that session has carried a frame within this long (a handshake captured off the air
+# and replayed must not end it); after that it is honoured (the peer may have lost its state
+# file and started again at a lower, random boot: locked out for at most this, plus a SYN retry).
+PEER_QUIET_S = 2.0
 _NOTHING = ()  # what poll() and events() return when empty: nothing allocated
 
 
@@ -52,6 +57,7 @@ class _Incoming:
         self.nonce = nonce  # the SYN that made it: the same SYN again only re-announces it
         self.created = created
         self.hw = -1  # the newest timestamp accepted
+        self.heard = created  # when the last frame of this session was accepted
         self.peer_boot = peer_boot
         self.next_nosession = 0.0
 
@@ -227,6 +233,7 @@ class Sessions:
                 "refused" % (o.link_id, age / TPS, o.ttl_ms)
             )
         s.hw = o.timestamp
+        s.heard = now
         return o
 
     def _nosession(self, o):
@@ -259,8 +266,13 @@ class Sessions:
             boot, n = unpack_from("<II", s.nonce, 0)
             if boot == peer_boot and peer_n < n:
                 # An older SYN of the peer's current run (replayed): it must not end the live
-                # session.  (A SYN from another boot is honoured: the peer may have lost its
-                # state file, and refusing it would lock it out.)
+                # session.
+                self.stats.stale_syn += 1
+                return
+            if peer_boot < boot and now - s.heard < PEER_QUIET_S:
+                # A SYN of an earlier run of the peer (captured, replayed) while the run that
+                # made the live session is still talking: it cannot be newer.  (Boots start
+                # below 2**31 and only count up: no wrap to compare across.)
                 self.stats.stale_syn += 1
                 return
         if s is None or s.sid is None or s.nonce != nonce:
