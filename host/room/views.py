@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from host.radio.endpoint import RadioMessage
 from host.room import boundary
 from host.room.schemas import FRAME_ID
 
@@ -215,7 +216,7 @@ class RoomView:
         kind = type(ev).__name__
         msg = {"kind": kind, "name": getattr(ev, "name", "") or "", "seq": -1, "command": False,
                "fields": {}, "src64": "", "rx_lost": 0, "detail": ""}  # fmt: skip
-        if kind == "RadioMessage":
+        if isinstance(ev, RadioMessage):
             msg.update(seq=ev.seq, command=bool(ev.command), fields=_jsonable(ev.fields),
                        src64=bytes(ev.src64).hex() if ev.src64 else "",
                        rx_lost=ev.rx_lost)  # fmt: skip
