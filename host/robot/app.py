@@ -26,7 +26,7 @@ touches a port.
 import math
 
 from host.radio.endpoint import Dropped, ForgeryAlarm, PeerRestarted, RadioMessage
-from host.radio.paths import PathReady, PathReceiver, PathRejected, status_name
+from host.radio.path_receiver import PathReady, PathReceiver, PathRejected, status_name
 from host.radio.telemetry import (
     FLAG_HOLDING,
     FLAG_STOPPED,

@@ -10,6 +10,9 @@ Neither has a final XOR.  A 256-entry table makes the host side ~8x faster than 
 update, which matters on MicroPython.
 """
 
+import sys
+from array import array
+
 
 def _crc_ccitt_update(crc, byte):
     # The avr-libc formulation; masks stand in for the C uint8 casts.
@@ -19,6 +22,10 @@ def _crc_ccitt_update(crc, byte):
 
 
 _TABLE = [_crc_ccitt_update(0, b) for b in range(256)]
+if sys.implementation.name == "micropython":
+    # 512 bytes instead of a 2 KB list of words in a board's heap; its ints are small (unboxed)
+    # there, while CPython would box each one read from an array, so it keeps the list.
+    _TABLE = array("H", _TABLE)
 
 CRC16_INIT = 0xFFFF  # CRC-16/MCRF4XX
 FRAME_CRC_INIT = 0x0000  # CRC-16/KERMIT
