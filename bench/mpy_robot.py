@@ -8,13 +8,16 @@
 - The robot gateway's main loop (host/robot/mpy_main.py): the smallest heap its modules load in
   from the .mpy tree, imported largest first with a collection after each (what mpy_main does),
   next to the same modules imported in their natural order and to the .py sources compiled on
-  the device (the baselines), what stays allocated, and each module's share of it.
+  the device (the baselines), what stays allocated (next to the same tree compiled without
+  mpy_build's mpy-cross options, the baseline), and each module's share of it with the
+  interned-string pool's size after it.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -48,22 +51,29 @@ def smallest_heap_kb(path: Path, script: str, lo: int = 16, hi: int = 4096) -> i
 
 ORDERED = "from host.robot import mpy_main as m; m.load_cores()"
 # What each of mpy_main's CORES adds to the heap kept, in its import order (a module's share
-# includes the submodules it is first to import).
+# includes the submodules it is first to import), and the interned-string pool after each
+# (qstr_info's n_total_bytes: the pool grows by doubling, and each new block of it lands on
+# whichever module's import needs it).
 PER_MODULE = (
-    "import gc; from host.robot import mpy_main as m; gc.collect(); a = gc.mem_alloc()\n"
+    "import gc, micropython\n"
+    "from host.robot import mpy_main as m; gc.collect(); a = gc.mem_alloc()\n"
     "for n in m.CORES:\n"
-    "    __import__(n); gc.collect(); b = gc.mem_alloc(); print(n, b - a); a = b"
-)
+    "    __import__(n); gc.collect(); b = gc.mem_alloc(); print(n, b - a); a = b\n"
+    "    micropython.qstr_info()"
+)  # fmt: skip
+QSTR = re.compile(r"n_qstr=(\d+), n_str_data_bytes=(\d+), n_total_bytes=(\d+)")
+# The tree without mpy-cross's options (host/robot/mpy_build.MPY_CROSS_OPTIONS): the baseline.
+PLAIN_OUT = ROOT / "build" / "mpy-plain"
 NATURAL = "import host.robot.mpy_gateway"
 
 
 def _code(
-    heap_kb: int, code: str, cwd: Path = mpy_build.DEFAULT_OUT
+    heap_kb: int, code: str, cwd: Path = mpy_build.DEFAULT_OUT, tree: Path = mpy_build.DEFAULT_OUT
 ) -> subprocess.CompletedProcess:
     # `-c` puts the current directory first on the import path: run in the tree, the .mpy
     # bytecode is imported; run in the repository, the .py sources are, compiled on the device
     # (what `-m host.robot.mpy_main` started there did: the baseline below).
-    env = dict(os.environ, MICROPYPATH=str(mpy_build.DEFAULT_OUT))
+    env = dict(os.environ, MICROPYPATH=str(tree))
     return subprocess.run([str(EXE), "-X", f"heapsize={heap_kb}K", "-c", code], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=120)  # fmt: skip
 
@@ -83,8 +93,8 @@ def smallest_code_heap_kb(
     return hi
 
 
-def _kept_kb(cwd: Path) -> int:
-    proc = _code(2048, ORDERED + "; import gc; gc.collect(); print(gc.mem_alloc())", cwd)
+def _kept_kb(cwd: Path, tree: Path = mpy_build.DEFAULT_OUT) -> int:
+    proc = _code(2048, ORDERED + "; import gc; gc.collect(); print(gc.mem_alloc())", cwd, tree)
     return int(proc.stdout) // 1024
 
 
@@ -102,12 +112,20 @@ def gateway_heaps() -> None:
     print(f"kept after the imports, .mpy                      {kept:6d} KB   "
           "(target board heap: 256 KB)")  # fmt: skip
     print(f"kept after the imports, .py sources (baseline)    {kept_src:6d} KB")
-    rows = _code(2048, PER_MODULE).stdout.split()
+    mpy_build.build(PLAIN_OUT, options=())
+    plain = _kept_kb(PLAIN_OUT, PLAIN_OUT)
+    opts = " ".join(mpy_build.MPY_CROSS_OPTIONS)
+    print(f"kept after the imports, .mpy without {opts} (baseline) {plain:6d} KB")
+    out = _code(2048, PER_MODULE).stdout.splitlines()
     print(
-        "kept per module (.mpy), in mpy_main's import order, with the submodules it imports first:"
+        "kept per module (.mpy), in mpy_main's import order, with the submodules it imports first,"
+        " and the interned-string pool after it (its blocks are in the module's share):"
     )
-    for name, kept_b in zip(rows[::2], rows[1::2], strict=True):
-        print(f"  {name:40s} {int(kept_b) / 1024:6.1f} KB")
+    for line, pool in zip(out[::2], out[1::2], strict=True):
+        name, kept_b = line.split()
+        n, data, total = QSTR.search(pool).groups()
+        print(f"  {name:40s} {int(kept_b) / 1024:6.1f} KB   strings: {int(n):5d}, "
+              f"pool {int(total) / 1024:5.1f} KB ({int(data) / 1024:4.1f} KB of text)")  # fmt: skip
 
 
 def main() -> None:

@@ -29,11 +29,11 @@ from sim_devices.nightstand_board import hand_mv
 
 ROOT = Path(__file__).resolve().parent.parent
 # The heap the gateway runs in (micropython -X heapsize).  The target is 256K (an RP2350, or an
-# ESP32 without PSRAM); on this 64-bit unix port its code alone (the .mpy tree) stays at 257 KB and
-# a mission peaks at about 300 KB live, runs in 328K and not in 320K (README, Known gaps): 336K is
-# what it is held to here.
-HEAP = "336K"
-HEAP_BYTES = 336 * 1024
+# ESP32 without PSRAM); on this 64-bit unix port its code (the .mpy tree, with the config reader's
+# leftovers) stays at 251 KB and a mission peaks at about 284 KB live, runs in 296K and not in
+# 288K (README, Known gaps): 296K is what it is held to here.
+HEAP = "296K"
+HEAP_BYTES = 296 * 1024
 
 
 class MpyRobot:

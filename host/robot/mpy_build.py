@@ -15,7 +15,9 @@ compiled, not only host/robot: host.config and host.gateway.settings (robot.json
 gateway's own reader), host.boards.session, and two stand-ins at the top of the tree for the
 `__future__` and `typing` imports of the board session.  The CPython-only adapters are left out
 (importing one under MicroPython must fail plainly, not half-work).  A module is recompiled when
-its source is newer than its .mpy or mpy-cross changed.
+its source is newer than its .mpy or mpy-cross or its options (MPY_CROSS_OPTIONS) changed.
+Tracebacks under MicroPython then name the module (host.robot.base) and function, with no line
+numbers: the line tables were 5 KB of a 256 KB heap.
 
 `gateway_command(robot.toml, heap)` is the command line that runs the robot gateway under
 MicroPython (host/robot/mpy_main.py): the tree built, robot.json written beside the TOML.  It runs
@@ -72,6 +74,11 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
+# mpy-cross options, for the heap the code takes once loaded: no line-number tables (5 KB of the
+# gateway's code on the 64-bit unix port; a traceback still names each module and function).
+MPY_CROSS_OPTIONS = ("-X", "no-source-lines")
+
+
 class BuildError(RuntimeError):
     """mpy-cross is missing or refused a module (the message says which and why)."""
 
@@ -107,6 +114,13 @@ def _target(rel: str) -> str:
     return rel[:-3] + ".mpy"
 
 
+def _module(rel: str) -> str:
+    """The source name compiled into a module (what its tracebacks name): the module's dotted
+    name, the string its __name__ already holds, not a second one in the heap's string pool."""
+    name = _target(rel)[: -len(".mpy")].replace("/", ".")
+    return name[: -len(".__init__")] if name.endswith(".__init__") else name
+
+
 def _version(exe: str) -> str:
     proc = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=30)
     if proc.returncode != 0:
@@ -114,13 +128,17 @@ def _version(exe: str) -> str:
     return proc.stdout.strip()
 
 
-def build(out: Path = DEFAULT_OUT, root: Path = ROOT) -> list[str]:
-    """Compile what is stale into out; return the modules compiled (relative paths)."""
+def build(
+    out: Path = DEFAULT_OUT, root: Path = ROOT, options: tuple[str, ...] = MPY_CROSS_OPTIONS
+) -> list[str]:
+    """Compile what is stale into out; return the modules compiled (relative paths).  options:
+    mpy-cross's (the bench builds a tree without them, its baseline)."""
     exe = mpy_cross_exe()
     version = _version(exe)
     out.mkdir(parents=True, exist_ok=True)
     stamp = out / "mpy-cross.version"
-    fresh = stamp.exists() and stamp.read_text() == version
+    stamp_text = f"{version} {' '.join(options)}"  # other options: everything recompiled
+    fresh = stamp.exists() and stamp.read_text() == stamp_text
     wanted = sources(root)
     done = []
     for rel in wanted:
@@ -130,10 +148,8 @@ def build(out: Path = DEFAULT_OUT, root: Path = ROOT) -> list[str]:
             continue
         dst.parent.mkdir(parents=True, exist_ok=True)
         tmp = dst.with_name(f"{dst.name}.tmp{os.getpid()}")
-        # Run from root with the relative path: tracebacks then name host/robot/base.py.
-        proc = subprocess.run(
-            [exe, "-o", str(tmp), rel], cwd=root, capture_output=True, text=True, timeout=60
-        )
+        proc = subprocess.run([exe, *options, "-s", _module(rel), "-o", str(tmp), rel],
+                              cwd=root, capture_output=True, text=True, timeout=60)  # fmt: skip
         if proc.returncode != 0:
             tmp.unlink(missing_ok=True)
             raise BuildError(f"mpy-cross {rel}: {proc.stderr.strip() or proc.stdout.strip()}")
@@ -147,7 +163,7 @@ def build(out: Path = DEFAULT_OUT, root: Path = ROOT) -> list[str]:
     launcher = out / LAUNCHER
     if not launcher.exists() or launcher.read_text() != _LAUNCHER_TEXT:
         launcher.write_text(_LAUNCHER_TEXT)
-    stamp.write_text(version)
+    stamp.write_text(stamp_text)
     return done
 
 

@@ -2,7 +2,7 @@
 
     python -m host.robot.json_config robot.toml          # once, on CPython: robot.json beside it
     python -m host.robot.mpy_build                       # once: the .mpy tree in build/mpy
-    micropython -X heapsize=320K build/mpy/nightstand_robot.py robot.json
+    micropython -X heapsize=296K build/mpy/nightstand_robot.py robot.json
 
 (the tree's launcher script, not `-m host.robot.mpy_main`: `-m` puts the current directory first
 on the import path, so started in the repository it would compile the .py sources on the device;
@@ -25,7 +25,8 @@ readings (boxed on a 64-bit unix port); the config reader is dropped from memory
 Memory: a 256 KB heap is mostly code.  The config reader is loaded first and dropped once read;
 then the big modules are imported largest first, with a collection after each: imported in the
 order their imports happen to run, the same code does not fit in a heap half as large again (the
-loader needs contiguous blocks that the garbage of earlier imports has cut up).  `status.json`
+loader needs contiguous blocks that the garbage of earlier imports has cut up).  The loop then
+collects every GC_EVERY bytes allocated (why: at GC_EVERY below).  `status.json`
 and the last log line report the heap's peak (live bytes after a collection, sampled with the
 status) and the loop's longest pass.
 
@@ -45,8 +46,13 @@ from .mpy_state import GatewayError, Log
 
 # Imported largest first, each followed by a collection (see "Memory" above).
 CORES = ("protocol.wire.messages", "protocol.wire.xbee", "protocol.wire.p2os", "protocol.wire.link",
-         "host.radio.endpoint", "host.radio.paths", "host.robot.app", "host.boards.session",
+         "host.radio.endpoint", "host.radio.path_receiver", "host.robot.app", "host.boards.session",
          "host.robot.mpy_gateway")  # fmt: skip
+# A collection after every GC_EVERY bytes allocated, not only when the heap is full: the loop
+# allocates ~11 KB a pass (boxed floats, decoded messages), and garbage left to fill the whole
+# heap scatters what stays alive through it, so a 352-byte dict (a SIP's fields) no longer found
+# room in a heap with 15 KB free.  ~0.8 ms a collection; a mission then runs in 296K, not 304K.
+GC_EVERY = 8 * 1024
 
 
 # -- the config ------------------------------------------------------------------------------------
@@ -111,6 +117,8 @@ def main(argv):
         log = Log(cfg["log_level"])
         gc.collect()
         gw = load_cores()(cfg, log)
+        gc.collect()
+        gc.threshold(GC_EVERY)  # (see GC_EVERY)
     except GatewayError as e:
         log.event("error", e.reason, 40)
         sys.stderr.write("nightstand robot: %s\n" % e.reason)
