@@ -48,10 +48,12 @@ from .mpy_state import GatewayError, Log
 CORES = ("protocol.wire.messages", "protocol.wire.xbee", "protocol.wire.p2os", "protocol.wire.link",
          "host.radio.endpoint", "host.radio.path_receiver", "host.robot.app", "host.boards.session",
          "host.robot.mpy_gateway")  # fmt: skip
+
 # A collection after every GC_EVERY bytes allocated, not only when the heap is full: the loop
 # allocates ~11 KB a pass (boxed floats, decoded messages), and garbage left to fill the whole
 # heap scatters what stays alive through it, so a 352-byte dict (a SIP's fields) no longer found
-# room in a heap with 15 KB free.  ~0.8 ms a collection; a mission then runs in 296K, not 304K.
+# room in a heap with ~20 KB free.  ~0.8 ms a collection; a mission then runs in 296K (without it,
+# one failed in 304K).
 GC_EVERY = 8 * 1024
 
 
