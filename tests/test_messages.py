@@ -1,4 +1,5 @@
-"""The generated codec (protocol/wire/messages.py) against the construct catalog, byte for byte."""
+"""The generated codec (protocol/wire/messages.py, run by protocol/wire/codec.py) against the
+construct catalog, byte for byte."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from hypothesis import strategies as st
 from strategies import SPECS, fields_of, normalise
 
 from protocol import ProtocolError, catalog
+from protocol.codegen.pygen import enum_constant
 from protocol.wire import messages as M
 from protocol.wire.errors import FieldValueError, PayloadLengthError, UnknownMessageError
 
@@ -63,6 +65,22 @@ def test_enum_members_can_be_given_by_name():
     assert M.encode("DOOR_CMD", {"action": "OPEN"}) == bytes([M.DOOR_ACTION_OPEN])
     with pytest.raises(FieldValueError, match="not a member of DoorAction"):
         M.encode("DOOR_CMD", {"action": "AJAR"})
+
+
+def test_every_enum_member_is_a_constant_as_in_the_c_header():
+    # made on first use by the module's __getattr__ (not written out), with the C header's names
+    header = (Path(__file__).resolve().parents[1] / "firmware/common/ns_proto.h").read_text()
+    for enum, members in catalog.ENUMS.items():
+        for member, value in members.items():
+            name = enum_constant(enum, member)
+            assert getattr(M, name) == value, name
+            assert f"#define NS_{name} " in header, name
+    from protocol.wire.messages import STOP_REASON_LINK_LOST
+
+    assert STOP_REASON_LINK_LOST == catalog.ENUMS["StopReason"]["LINK_LOST"]
+    for missing in ("ACK_STATUS_AJAR", "ACK_STATUS", "NOT_A_CONSTANT", "__wrapped__"):
+        with pytest.raises(AttributeError, match=f"has no attribute '{missing}'"):
+            getattr(M, missing)
 
 
 @pytest.mark.parametrize(
