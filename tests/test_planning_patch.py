@@ -87,3 +87,38 @@ def test_a_big_change_rebuilds_and_one_opening_a_wall_too() -> None:
     big[100:200, 0:100] = False
     assert planner.update(big) == "rebuilt"
     assert planner.update(big) == "unchanged"
+
+
+@pytest.mark.parametrize("required", [0.0, 3.0])
+def test_a_box_that_goes_keeps_the_roadmap_and_its_room_is_used(required: float) -> None:
+    """A change that only frees cells cuts nothing: the roadmap stays as it was, every answer
+    still solves what a fresh build solves, and a path through where the box was is taken."""
+    rng = np.random.default_rng(7)
+    free = np.ones((80, 100), dtype=bool)
+    free[:2], free[-2:], free[:, :2], free[:, -2:] = False, False, False, False
+    free[30:50, 60:70] = False  # a cupboard
+    boxed = free.copy()
+    boxed[34:46, 40:52] = False  # a box 8 cells from it: the diagram runs between the two
+    planner = GridPlanner(boxed, required)
+    r, c = np.divmod(planner.index.dense.flat, planner.index.w)
+    near = (r >= 34 - 4) & (r < 46 + 6) & (c >= 40 - 4) & (c < 52 + 6)  # padded, grown
+    assert near.any()  # edges run by the box: a patch that cut would cut them
+    edges = planner.index.n_edges
+    assert planner.update(free) == "patched"
+    assert planner.index.patches == 1
+    fresh = GridPlanner(free, required)
+    grown = fresh.roadmap.free[1:-1, 1:-1]
+    assert np.array_equal(planner.roadmap.free, fresh.roadmap.free)
+    assert planner.index.n_edges == edges  # nothing was cut or joined
+    s, g = (30, 40), (56, 40)  # straight through the box's old place
+    a = planner.plan(s, g)
+    assert a.found and path_is_valid(grown, a.points)
+    assert a.length <= fresh.plan(s, g).length * 1.05
+    cells = np.argwhere(grown)
+    for _ in range(30):
+        (r0, c0), (r1, c1) = cells[rng.integers(len(cells), size=2)]
+        s, g = (int(c0), int(r0)), (int(c1), int(r1))
+        a = planner.plan(s, g)
+        assert a.found == (astar(grown, s, g) is not None), (s, g)
+        if a.found:
+            assert path_is_valid(grown, a.points), (s, g)

@@ -6,9 +6,11 @@ the robot's clearance (window W), and only that window's clearance up to the rob
 - the distance transform is redone on W grown once more (so W sees every obstacle that matters),
   and the free cells, clearance and line-of-sight rows and columns through W are rewritten;
 - every roadmap edge that enters W is cut where it enters and where it leaves: the parts outside
-  stay as edges to new nodes on W's rim ("crossings"), and the crossings are joined to each other
-  by shortest grid paths inside W (one small Dijkstra on W's cells), which become edges;
-- nodes inside W are no longer joined to; free regions are kept as they were.
+  stay as edges to new nodes on W's rim ("crossings"), and the crossings whose waves meet are
+  joined by shortest grid paths inside W (one small Dijkstra from all of them at once), which
+  become edges;
+- nodes inside W are no longer joined to; free regions are kept as they were;
+- a change that only frees cells keeps the roadmap as it is: every edge stays clear.
 
 What this leaves out, `patch` refuses (returns False) and the planner rebuilds instead: a change
 that frees cells touching two free regions (two regions become one), a change too big to be
@@ -25,7 +27,7 @@ import cv2
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from .gridgraph import grid_graph
+from .gridgraph import SQRT2, grid_graph
 from .index import QueryIndex, _Flat
 
 PATCH_MAX_SIDE = 96  # cells: a changed box larger than this on either side is a new map
@@ -93,12 +95,16 @@ def patch(ix: QueryIndex, free: np.ndarray, box: tuple[int, int, int, int]) -> b
     old_clear = rm.clearance[wy0:wy1, wx0:wx1]
     keep_low = np.where(near < band, near, np.maximum(np.minimum(old_clear, near), band))
     rm.clearance[wy0:wy1, wx0:wx1] = keep_low
+    lost = bool((was & ~cfree).any())
     was[:] = cfree
     region[wy0:wy1, wx0:wx1][~cfree] = 0
     if freed.any():
         region[wy0:wy1, wx0:wx1][freed] = touching[0]
     ix.sight.refresh(rm.free, (wy0, wy1, wx0, wx1))
-    if not _cut_roadmap(ix, (wy0, wy1, wx0, wx1), cfree):
+    # A change that only frees cells (an obstacle goes) leaves every roadmap edge clear and the
+    # regions joined as they were: the roadmap stays, and string pulling, which checks segments
+    # on the new free cells, takes the ways through the freed space.
+    if lost and not _cut_roadmap(ix, (wy0, wy1, wx0, wx1), cfree):
         return False  # the grids are new already: the caller rebuilds the roadmap from them
     ix.clearance_exact = min(ix.clearance_exact, band)
     ix.patches += 1
@@ -184,17 +190,10 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int], cfree: np.ndarr
     if len(cells) > 1:
         lr, lc = np.divmod(np.array(cells), w)
         src = (lr - gy0 + 1) * lw + (lc - gx0 + 1)
-        d, pred = dijkstra(grid_graph(padded), indices=src, return_predecessors=True)
-        for i in range(len(cells)):
-            for j in range(i + 1, len(cells)):
-                if not np.isfinite(d[i, src[j]]):
-                    continue
-                path = [int(src[j])]
-                while path[-1] != src[i]:
-                    path.append(int(pred[i, path[-1]]))
-                pr, pc = np.divmod(np.array(path[::-1]), lw)
-                parts.append((pr - 1 + gy0) * w + (pc - 1 + gx0))
-                ends.append((crossing[cells[i]], crossing[cells[j]]))
+        for a, b, path in _joins(padded, src):
+            pr, pc = np.divmod(path, lw)
+            parts.append((pr - 1 + gy0) * w + (pc - 1 + gx0))
+            ends.append((crossing[cells[a]], crossing[cells[b]]))
     # Nodes inside the window are no longer joined to; cells of cut edges inside it neither.
     r, c = np.divmod(ix.node_cell, w)
     gone = (r >= wy0) & (r < wy1) & (c >= wx0) & (c < wx1)
@@ -226,3 +225,63 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int], cfree: np.ndarr
         ix.n_edges = ix.edge_u.size
     ix._node_graph()
     return True
+
+
+# The eight moves as (flat offset in a grid w wide, row step, column step): half of them, since a
+# meeting across a move is found from either of its two cells.
+def _forward_moves(w: int) -> list[tuple[int, int, int]]:
+    return [(1, 0, 1), (w, 1, 0), (w + 1, 1, 1), (w - 1, 1, -1)]
+
+
+def _joins(padded: np.ndarray, src: np.ndarray) -> list[tuple[int, int, np.ndarray]]:
+    """Shortest grid paths joining the crossings `src` (flat cells of the padded window) whose
+    waves meet: one Dijkstra from all of them at once (each cell learns its nearest crossing),
+    then, for every two crossings whose cells touch across a valid move, the cheapest such move
+    and the way back from both of its cells.  Crossings in one free piece of the window are all
+    joined (the pieces' cells are split among them, and the split's neighbours chain up), and a
+    search from every crossing on its own, which this replaces, cost one wave per crossing.
+    Returns (i, j, cells from src[i] to src[j]) per join."""
+    d, pred, owner = dijkstra(
+        grid_graph(padded), indices=src, return_predecessors=True, min_only=True
+    )
+    free = padded.ravel().astype(bool)
+    lw = padded.shape[1]
+    reached = np.flatnonzero(np.isfinite(d))
+    which = np.full(free.size, -1, dtype=np.int64)
+    which[src] = np.arange(src.size)
+    got = []  # (cost, pair key, cell on i's side, cell on j's side)
+    for off, dr, dc in _forward_moves(lw):
+        x = reached
+        y = x + off
+        ok = y < free.size
+        x, y = x[ok], y[ok]
+        ok = free[y] & (owner[y] >= 0) & (owner[y] != owner[x])
+        if dr and dc:
+            ok &= free[x + dr * lw] & free[x + dc]
+        x, y = x[ok], y[ok]
+        if x.size == 0:
+            continue
+        step = SQRT2 if dr and dc else 1.0
+        got.append((d[x] + step + d[y], which[owner[x]], which[owner[y]], x, y))
+    if not got:
+        return []
+    cost, a, b, x, y = (np.concatenate(k) for k in zip(*got, strict=True))
+    swap = a > b
+    a, b = np.where(swap, b, a), np.where(swap, a, b)
+    x, y = np.where(swap, y, x), np.where(swap, x, y)
+    key = a * src.size + b
+    order = np.lexsort((cost, key))
+    first = order[np.r_[True, key[order][1:] != key[order][:-1]]]
+    out = []
+    for k in first.tolist():
+        way = _back(pred, int(x[k]))[::-1] + _back(pred, int(y[k]))
+        out.append((int(a[k]), int(b[k]), np.array(way, dtype=np.int64)))
+    return out
+
+
+def _back(pred: np.ndarray, cell: int) -> list[int]:
+    """From a cell back to the crossing its wave came from (both included)."""
+    out = [cell]
+    while pred[out[-1]] >= 0:
+        out.append(int(pred[out[-1]]))
+    return out
