@@ -10,6 +10,11 @@ measured in the same run, and written to out/bench-planning.json.
   AI 8room maps and our own 16/32/64-room maps (host/planning/roomgen.py).
 - 1024x1024 maps: build time, node count, what the build allocates at most (traced) and the
   process's peak memory.
+
+Builds, small changes and queries are timed in CPU time as well as wall time (the machine the
+bench runs on is shared: CPU time is what load inflates least), each next to its baseline's in
+the same run.  The figures go to bench/results.json through bench/results.py, section
+`planning` (keys `planning.new_map_robot_cpu_ms`, `planning.update_ms`, ...).
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from bench import results as bench_results
 from host.planning import bench_cli, movingai, roomgen, voronoi
 from host.planning.gridsearch import astar
 from host.planning.planner import GridPlanner
@@ -58,12 +64,22 @@ def room_mask(h: int = 480, w: int = 640) -> np.ndarray:
 
 
 def times_ms(fn: Callable[[], object], reps: int) -> list[float]:
+    return [t for t, _ in both_ms(fn, reps)]
+
+
+def both_ms(fn: Callable[[], object], reps: int) -> list[tuple[float, float]]:
+    """(wall, CPU) milliseconds of each of `reps` calls; CPU time counts every thread."""
     out = []
     for _ in range(reps):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        out.append((time.perf_counter() - t0) * 1e3)
+        out.append(((time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3))
     return out
+
+
+def slug(name: str) -> str:
+    """A figure key from a label: "our 16room 512x512" -> "our_16room_512x512"."""
+    return "".join(c if c.isalnum() else "_" for c in name.lower()).strip("_").replace("__", "_")
 
 
 def med(values: list[float]) -> float:
@@ -116,32 +132,36 @@ def bench_new_map(results: dict) -> None:
     # whose load changes from second to second weighs on ours and the baselines alike.  Only
     # the figures are kept: holding on to the planners would make each build pay for fresh
     # pages, which a gateway replacing its planner does not.
-    parts: dict[str, list[tuple[float, float, float, int]]] = {n: [] for n, _ in robots}
-    ldt_t, exact_t, skel_t = [], [], []
+    parts: dict[str, list[tuple[float, float, float, float, int]]] = {n: [] for n, _ in robots}
+    ldt_t, exact_t, skel_t, skel_c = [], [], [], []
     for _ in range(BUILDS):
         for name, req in robots:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             p = GridPlanner(free, req)
-            ms = (time.perf_counter() - t0) * 1e3
+            ms, cpu = (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
             parts[name].append(
-                (ms, p.roadmap.build_ms, p.index.build_ms, int(p.index.node_cell.size))
+                (ms, cpu, p.roadmap.build_ms, p.index.build_ms, int(p.index.node_cell.size))
             )
             del p
         ldt_t += times_ms(ldt_once, 1)
         exact_t += times_ms(exact_once, 1)
         if skeletonize is not None:
-            skel_t += times_ms(lambda: skeletonize(grid), 1)
+            ((t, c),) = both_ms(lambda: skeletonize(grid), 1)
+            skel_t.append(t)
+            skel_c.append(c)
     rows = {
         name: {
-            "build_ms": med([t for t, _, _, _ in got]),
-            "voronoi_graph_ms": med([a for _, a, _, _ in got]),
-            "query_index_ms": med([b for _, _, b, _ in got]),
-            "nodes": got[-1][3],
+            "build_ms": med([g[0] for g in got]),
+            "build_cpu_ms": med([g[1] for g in got]),
+            "voronoi_graph_ms": med([g[2] for g in got]),
+            "query_index_ms": med([g[3] for g in got]),
+            "nodes": got[-1][4],
         }
         for name, got in parts.items()
     }
     ldt, exact = med(ldt_t), med(exact_t)
     skel = med(skel_t) if skel_t else None
+    skel_cpu = med(skel_c) if skel_c else None
     pair = random_pairs(free, 1, 3)[0]
     astar_ms = med(times_ms(lambda: astar(free, pair.start, pair.goal), 3))
     print("# new 640x480 room mask -> first query answered (median of "
@@ -151,8 +171,26 @@ def bench_new_map(results: dict) -> None:
         if skel is not None:
             line(f"new map, {name} ({r['nodes']} nodes)", r["build_ms"], skel,
                  "skeletonize alone")  # fmt: skip
+            line("  the same, CPU time", r["build_cpu_ms"], skel_cpu,
+                 "skeletonize alone, CPU time")  # fmt: skip
         print(f"  {'Voronoi + graph':<44} {r['voronoi_graph_ms']:9.3f} ms;   query index "
               f"{r['query_index_ms']:.3f} ms")  # fmt: skip
+        key = "point" if name == "point robot" else "robot"
+        base = {"skeletonize_ms": skel, "skeletonize_cpu_ms": skel_cpu} if skel else {}
+        bench_results.figure(
+            f"planning.new_map_{key}_ms",
+            r["build_ms"],
+            "ms",
+            {**base, "labelled_distance_transform_ms": ldt},
+            f"new 640x480 map -> first query, {name}, median of {BUILDS} warm builds",
+        )
+        bench_results.figure(f"planning.new_map_{key}_cpu_ms", r["build_cpu_ms"], "ms", base,
+                             "the same in CPU time")  # fmt: skip
+        bench_results.figure(f"planning.new_map_{key}_nodes", r["nodes"], "nodes")
+        if skel_cpu:
+            x = skel_cpu / r["build_cpu_ms"]
+            bench_results.figure(f"planning.new_map_{key}_x_skeletonize", x, "x", base,
+                                 "skeletonize's CPU time over ours")  # fmt: skip
     base = rows["point robot"]["build_ms"]
     robot = rows[f"robot {ROBOT:.2f} m"]["build_ms"]
     line("new map, point robot", base, astar_ms, "one grid A* query, no build")
@@ -164,8 +202,19 @@ def bench_new_map(results: dict) -> None:
         "labelled_distance_transform_ms": ldt,
         "exact_distance_transform_ms": exact,
         "skeletonize_ms": skel,
+        "skeletonize_cpu_ms": skel_cpu,
         "astar_one_query_ms": astar_ms,
     }
+    if skel is not None:
+        bench_results.figure(
+            "planning.skeletonize_ms", skel, "ms", label="skimage skeletonize, 640x480"
+        )
+        bench_results.figure(
+            "planning.skeletonize_cpu_ms", skel_cpu, "ms", label="the same, CPU time"
+        )
+    bench_results.figure("planning.astar_one_query_ms", astar_ms, "ms", label="grid A*, no build")
+    bench_results.figure("planning.labelled_distance_transform_ms", ldt, "ms")
+    bench_results.figure("planning.exact_distance_transform_ms", exact, "ms")
 
 
 def bench_small_change(results: dict) -> None:
@@ -178,19 +227,38 @@ def bench_small_change(results: dict) -> None:
     planner = GridPlanner(free, required)
     grown = planner.roadmap.free[1:-1, 1:-1]
     some = [p for p in problems if planner.plan(p.start, p.goal).found][:9]
-    rebuild = med([times_ms(lambda p=p: GridPlanner(free, required).plan(p.start, p.goal), 1)[0]
-                   for p in some])  # fmt: skip
-    astar_ms = med([times_ms(lambda p=p: astar(grown, p.start, p.goal), 1)[0] for p in some])
+    rb = [both_ms(lambda p=p: GridPlanner(free, required).plan(p.start, p.goal), 1)[0]
+          for p in some]  # fmt: skip
+    asr = [both_ms(lambda p=p: astar(grown, p.start, p.goal), 1)[0] for p in some]
+    rebuild, rebuild_cpu = med([t for t, _ in rb]), med([c for _, c in rb])
+    astar_ms, astar_cpu = med([t for t, _ in asr]), med([c for _, c in asr])
     print(f"# small change on 640x480 (robot {ROBOT:.2f} m): a {box}-cell box appears on the "
           f"path, then goes; {upd['update_changes']} changes, {upd['update_patched']} patched, "
           f"{upd['update_blocked_paths']} paths blocked, {upd['update_invalid_paths']} "
           "invalid")  # fmt: skip
     line("update + replan (median)", upd["update_ms"], rebuild, "full rebuild + replan")
     line("update + replan (median)", upd["update_ms"], astar_ms, "grid A* replan (median of 9)")
+    line("  the same, CPU time", upd["update_cpu_ms"], rebuild_cpu, "full rebuild + replan, CPU")
+    line("  the same, CPU time", upd["update_cpu_ms"], astar_cpu, "grid A* replan, CPU")
+    line("  the box appears (CPU time)", upd["update_appear_cpu_ms"], rebuild_cpu,
+         "full rebuild + replan, CPU")  # fmt: skip
+    line("  the box goes (CPU time)", upd["update_go_cpu_ms"], rebuild_cpu,
+         "full rebuild + replan, CPU")  # fmt: skip
     print(f"  p95 {upd['update_p95_ms']:.3f} ms")
     results["room_640x480"]["small_change"] = {
         **upd, "rebuild_and_replan_ms": rebuild, "astar_replan_ms": astar_ms,
+        "rebuild_and_replan_cpu_ms": rebuild_cpu, "astar_replan_cpu_ms": astar_cpu,
     }  # fmt: skip
+    base = {"rebuild_and_replan_ms": rebuild, "astar_replan_ms": astar_ms}
+    base_cpu = {"rebuild_and_replan_cpu_ms": rebuild_cpu, "astar_replan_cpu_ms": astar_cpu}
+    label = f"a {box}-cell box on the robot's path appears or goes, then a replan (median)"
+    bench_results.figure("planning.update_ms", upd["update_ms"], "ms", base, label)
+    bench_results.figure("planning.update_p95_ms", upd["update_p95_ms"], "ms", base, label)
+    bench_results.figure("planning.update_cpu_ms", upd["update_cpu_ms"], "ms", base_cpu, label)
+    bench_results.figure(
+        "planning.update_appear_cpu_ms", upd["update_appear_cpu_ms"], "ms", base_cpu
+    )
+    bench_results.figure("planning.update_go_cpu_ms", upd["update_go_cpu_ms"], "ms", base_cpu)
 
 
 def bench_queries(name: str, free: np.ndarray, problems, results: dict, astar_n: int) -> None:
@@ -228,6 +296,17 @@ def bench_queries(name: str, free: np.ndarray, problems, results: dict, astar_n:
         r["median_ratio"] = med(ratios)
         r["p95_ratio"] = float(np.percentile(ratios, 95))
     results.setdefault("maps", {})[name] = r
+    key, base = f"planning.query_{slug(name)}", {"astar_median_ms": r["astar_median_ms"]}
+    bench_results.figure(f"{key}_ms", r["median_plan_ms"], "ms", base, f"query {name}, median")
+    bench_results.figure(f"{key}_p95_ms", r["p95_plan_ms"], "ms", base)
+    bench_results.figure(f"{key}_cpu_ms", r["median_plan_cpu_ms"], "ms", base, "CPU time, median")
+    bench_results.figure(f"{key}_p95_cpu_ms", r["p95_plan_cpu_ms"], "ms", base, "CPU time, p95")
+    bench_results.figure(f"{key}_build_ms", r["build_ms"], "ms", base)
+    if ratios:
+        bench_results.figure(
+            f"{key}_ratio", r["median_ratio"], "x", label="length / octile optimum"
+        )
+        bench_results.figure(f"{key}_p95_ratio", r["p95_ratio"], "x")
     ratio = (f"; length/optimum median {r['median_ratio']:.3f}, p95 {r['p95_ratio']:.3f}"
              if ratios else "")  # fmt: skip
     print(f"# {name}: {found}/{len(problems)} found, build {r['build_ms']:.1f} ms, "
@@ -266,6 +345,11 @@ def bench_big(results: dict) -> None:
             "build_traced_peak_mb": traced, "build_bytes_per_cell": traced * 2**20 / free.size,
             "peak_rss_mb": rss,
         }  # fmt: skip
+        key, base = f"planning.big_{slug(name)}", {"astar_ms": a}
+        bench_results.figure(f"{key}_build_ms", build, "ms", base)
+        bench_results.figure(f"{key}_query_ms", med(q), "ms", base, "median of 20")
+        bench_results.figure(f"{key}_bytes_per_cell", traced * 2**20 / free.size, "bytes", base)
+        bench_results.figure(f"{key}_peak_rss_mb", rss, "MB", base)
         print(f"# {name}: build {build:.0f} ms, {nodes} nodes; the build allocates at most "
               f"{traced:.0f} MB ({traced * 2**20 / free.size:.0f} bytes a cell, traced), "
               f"the process peaks at {rss:.0f} MB so far")  # fmt: skip
@@ -301,6 +385,8 @@ def main() -> int:
         bench_queries(f"{room}room (ours) 512x512", free, roomgen.scenario(free, 300, room),
                       results, 10)  # fmt: skip
     bench_big(results)
+    bench_results.figure("planning.peak_rss_mb", bench_cli.peak_rss_mb(), "MB",
+                         label="the bench process's peak memory")  # fmt: skip
     RESULTS.parent.mkdir(exist_ok=True)
     RESULTS.write_text(json.dumps(results, indent=1))
     print(f"# written to {RESULTS.relative_to(ROOT)}")

@@ -17,7 +17,9 @@ everything a new map costs before the first query can be answered (the median of
 builds; `voronoi_graph_ms` and `query_index_ms` are its two parts).  `update_ms` is a small
 change: a box of --box cells appears on a problem's path away from its start and goal, the
 planner takes the new map and plans the problem again, then the box goes and the same again
-(median over 2 x --changes).  `peak_rss_mb` is the process's peak memory.  Ratios are length
+(median over 2 x --changes).  The `_cpu_ms` figures are the same in CPU time (less inflated by
+a loaded machine; `update_appear_cpu_ms` and `update_go_cpu_ms` split the changes by kind).
+`peak_rss_mb` is the process's peak memory.  Ratios are length
 over the scenario's octile optimum; the planner's paths are any-angle, so a ratio may be below 1.
 A missing or malformed file, or a scenario made for another map, is one line on stderr and exit
 status 2.
@@ -64,9 +66,11 @@ def run(
     # cold one pays for imports and page faults and is given apart).
     planner = GridPlanner(free, required=robot_radius)
     first_ms = planner.build_ms
-    total, graph, index = [], [], []
+    total, cpu, graph, index = [], [], [], []
     for _ in range(builds):
+        c0 = time.process_time()
         planner = GridPlanner(free, required=robot_radius)
+        cpu.append((time.process_time() - c0) * 1e3)
         total.append(planner.build_ms)
         graph.append(planner.roadmap.build_ms)
         index.append(planner.index.build_ms)
@@ -102,6 +106,7 @@ def run(
             "median_plan_ms": _pct(times, 50),
             "p95_plan_ms": _pct(times, 95),
             "roadmap_build_ms": _pct(total, 50),
+            "roadmap_build_cpu_ms": _pct(cpu, 50),
             "first_build_ms": round(first_ms, 3),
             "voronoi_graph_ms": _pct(graph, 50),
             "query_index_ms": _pct(index, 50),
@@ -125,7 +130,7 @@ def small_changes(
     rng = np.random.default_rng(seed)
     planner = GridPlanner(free, required=robot_radius)
     h, w = free.shape
-    times, how, blocked_paths, replanned, bad = [], [], 0, 0, 0
+    times, cpu, how, blocked_paths, replanned, bad = [], {True: [], False: []}, [], 0, 0, 0
     for _ in range(n):
         for _try in range(50):
             p = problems[int(rng.integers(len(problems)))]
@@ -144,10 +149,11 @@ def small_changes(
         changed = free.copy()
         changed[y0 : y0 + box, x0 : x0 + box] = False
         for grid in (changed, free):  # the box appears, then goes
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             how.append(planner.update(grid))
             res = planner.plan(p.start, p.goal)
             times.append((time.perf_counter() - t0) * 1e3)
+            cpu[grid is changed].append((time.process_time() - c0) * 1e3)
             replanned += 1
             if res.found and not planner.index.sight.visible(res.points[:-1], res.points[1:]).all():
                 bad += 1
@@ -158,6 +164,11 @@ def small_changes(
     return {
         "update_ms": _pct(times, 50),
         "update_p95_ms": _pct(times, 95),
+        # CPU time (all threads), which a loaded machine inflates far less than wall time;
+        # apart for the box appearing (a cut and a replan round it) and going.
+        "update_cpu_ms": _pct(cpu[True] + cpu[False], 50),
+        "update_appear_cpu_ms": _pct(cpu[True], 50),
+        "update_go_cpu_ms": _pct(cpu[False], 50),
         "update_changes": len(times),
         "update_box_cells": box,
         "update_patched": how.count("patched"),

@@ -145,38 +145,22 @@ class GridPlanner:
         return self._assemble(a, best_b, np.array(nodes, dtype=np.int64)), a.dense, best_b.dense
 
     def _assemble(self, a: _Way, b: _Way, nodes: np.ndarray) -> np.ndarray:
-        """The way in, the edges' polylines node to node, the way out; a junction whose corner
-        can be cut (the vertex before it sees the vertex after) is dropped on the way."""
+        """The way in, the edges' polylines node to node, the way out.  Junctions the path can
+        cut are left to string pulling: a batch of its own to find them here cost 7-9 % of a
+        query on the Moving AI rooms, for the same lengths."""
         ix = self.index
         if nodes.size == 1:
             return np.concatenate([a.points, b.points[::-1][1:]])
         edges = ix.node_edges(nodes)
         fwd = ix.edge_u[edges] == nodes[:-1]
         lo, hi = ix.poly.starts[edges], ix.poly.starts[edges + 1]
-        size = hi - lo
         # Each edge's polyline from the node the path leaves, minus that node: flat indices.
         first = np.where(fwd, lo + 1, hi - 2)
         step = np.where(fwd, 1, -1)
-        n = size - 1
+        n = hi - lo - 1
         at = np.cumsum(n) - n
         idx = np.repeat(first - step * at, n) + np.repeat(step, n) * np.arange(int(n.sum()))
-        body = ix.poly.flat[idx]
-        end = at + n - 1  # each edge's last point (its far node) in body
-        keep = np.ones(body.shape[0], dtype=bool)
-        # One batch: at each junction, does the vertex before it see the vertex after?  The
-        # vertex before is on the edge coming in, or for a bare segment the node it left from.
-        left_from = np.concatenate([a.points[-1:], body[end[:-2]]])
-        before = np.where((n[:-1] > 1)[:, None], body[np.maximum(end[:-1] - 1, 0)], left_from)
-        cut = ix.sight.visible(before, body[at[1:]]).tolist()
-        bare = (n == 1).tolist()
-        prev_bare_dropped = True
-        for k in range(1, len(edges)):
-            # That vertex is gone if the edge coming in is bare and its own start was dropped.
-            dropped = not prev_bare_dropped and cut[k - 1]
-            if dropped:
-                keep[end[k - 1]] = False
-            prev_bare_dropped = dropped and bare[k]
-        return np.concatenate([a.points, body[keep], b.points[::-1][1:]])
+        return np.concatenate([a.points, ix.poly.flat[idx], b.points[::-1][1:]])
 
     def _ways(self, back: list[int], d: float) -> list[_Way]:
         ix = self.index

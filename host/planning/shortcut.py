@@ -105,8 +105,8 @@ def string_pull(sight: Sight, pts: np.ndarray, dense_head: int, dense_tail: int)
     if len(pts) < 3:
         return pts
     # Measured on the Moving AI rooms: tightening before pruning gives it more vertices to pull
-    # onto corners (shorter paths) and leaves prune less to check (faster); after the junction
-    # skips one prune pass finds all there is to find, so each stage runs once.
+    # onto corners (shorter paths) and leaves prune less to check (faster); one prune pass finds
+    # all there is to find, junctions the path can cut included, so each stage runs once.
     pts = pull_ends(sight, pts, dense_head, dense_tail)
     pts = tighten(sight, pts, passes=1)
     return prune(sight, pts, passes=1)
