@@ -78,8 +78,9 @@ def both_ms(fn: Callable[[], object], reps: int) -> list[tuple[float, float]]:
 
 
 def slug(name: str) -> str:
-    """A figure key from a label: "our 16room 512x512" -> "our_16room_512x512"."""
-    return "".join(c if c.isalnum() else "_" for c in name.lower()).strip("_").replace("__", "_")
+    """A figure key from a label: "30 % clutter 1024x1024" -> "30_clutter_1024x1024"."""
+    words = "".join(c if c.isalnum() else " " for c in name.lower()).split()
+    return "_".join(words)
 
 
 def med(values: list[float]) -> float:
@@ -259,6 +260,11 @@ def bench_small_change(results: dict) -> None:
         "planning.update_appear_cpu_ms", upd["update_appear_cpu_ms"], "ms", base_cpu
     )
     bench_results.figure("planning.update_go_cpu_ms", upd["update_go_cpu_ms"], "ms", base_cpu)
+    # The baselines as figures of their own too, so the README can quote them.
+    bench_results.figure("planning.rebuild_replan_ms", rebuild, "ms", label="full rebuild + replan")
+    bench_results.figure("planning.rebuild_replan_cpu_ms", rebuild_cpu, "ms")
+    bench_results.figure("planning.astar_replan_ms", astar_ms, "ms", label="grid A* replan")
+    bench_results.figure("planning.astar_replan_cpu_ms", astar_cpu, "ms")
 
 
 def bench_queries(name: str, free: np.ndarray, problems, results: dict, astar_n: int) -> None:
@@ -296,12 +302,13 @@ def bench_queries(name: str, free: np.ndarray, problems, results: dict, astar_n:
         r["median_ratio"] = med(ratios)
         r["p95_ratio"] = float(np.percentile(ratios, 95))
     results.setdefault("maps", {})[name] = r
-    key, base = f"planning.query_{slug(name)}", {"astar_median_ms": r["astar_median_ms"]}
-    bench_results.figure(f"{key}_ms", r["median_plan_ms"], "ms", base, f"query {name}, median")
-    bench_results.figure(f"{key}_p95_ms", r["p95_plan_ms"], "ms", base)
-    bench_results.figure(f"{key}_cpu_ms", r["median_plan_cpu_ms"], "ms", base, "CPU time, median")
-    bench_results.figure(f"{key}_p95_cpu_ms", r["p95_plan_cpu_ms"], "ms", base, "CPU time, p95")
-    bench_results.figure(f"{key}_build_ms", r["build_ms"], "ms", base)
+    key, ab = f"planning.query_{slug(name)}", {"astar_median_ms": r["astar_median_ms"]}
+    bench_results.figure(f"{key}_ms", r["median_plan_ms"], "ms", ab, f"query {name}, median")
+    bench_results.figure(f"{key}_p95_ms", r["p95_plan_ms"], "ms", ab)
+    bench_results.figure(f"{key}_cpu_ms", r["median_plan_cpu_ms"], "ms", ab, "CPU time, median")
+    bench_results.figure(f"{key}_p95_cpu_ms", r["p95_plan_cpu_ms"], "ms", ab, "CPU time, p95")
+    bench_results.figure(f"{key}_build_ms", r["build_ms"], "ms", ab)
+    bench_results.figure(f"{key}_astar_ms", r["astar_median_ms"], "ms", label="grid A*, median")
     if ratios:
         bench_results.figure(
             f"{key}_ratio", r["median_ratio"], "x", label="length / octile optimum"
