@@ -259,6 +259,12 @@ def _web() -> None:
     web.main()
 
 
+def _demo() -> None:
+    from bench import demo
+
+    demo.main()
+
+
 def _record() -> None:
     from bench import record
 
@@ -277,19 +283,26 @@ SECTIONS = {
     "mqtt": _mqtt,
     "web": _web,
     "record": _record,
+    "demo": _demo,
 }
 
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m bench [SECTION ...]`: every section when none is named."""
     names = (sys.argv[1:] if argv is None else argv) or list(SECTIONS)
+    unknown = [n for n in names if n not in SECTIONS]
+    if unknown:
+        print(f"unknown bench section {unknown[0]!r}; one of {', '.join(SECTIONS)}",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    t0 = time.monotonic()
     for name in names:
-        if name not in SECTIONS:
-            print(f"unknown bench section {name!r}; one of {', '.join(SECTIONS)}", file=sys.stderr)
-            return 2
-        print(f"\n## {name}")
+        print(f"\n## {name}  (load average {os.getloadavg()[0]:.1f})")
+        results.started(name)
         SECTIONS[name]()
-    path = results.save()
+        results.finished(name)
+        path = results.save()  # after each section: a later one failing keeps the earlier
+    print(f"\n# {len(names)} sections in {time.monotonic() - t0:.0f} s")
     n = sum(len(f) for f in results.run_figures().values())
     print(f"\n# {n} figures written to {path.relative_to(ROOT)} (`python -m bench.readme` puts "
           "them in the README)")  # fmt: skip

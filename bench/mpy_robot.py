@@ -19,6 +19,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from bench import results
 from host.robot import mpy_build
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -102,7 +103,19 @@ def gateway_heaps() -> None:
     print(f"kept after the imports, .mpy                      {kept:6d} KB   "
           "(target board heap: 256 KB)")  # fmt: skip
     print(f"kept after the imports, .py sources (baseline)    {kept_src:6d} KB")
+    gb = {"natural_order_kb": natural, "py_sources_kb": sources, "kept_py_sources_kb": kept_src,
+          "target_board_kb": 256.0}  # fmt: skip
+    results.figure(
+        "mpy_robot.gateway_heap_kb", ordered, "KB", gb, "smallest heap, .mpy, largest first"
+    )
+    results.figure("mpy_robot.gateway_heap_natural_kb", natural, "KB", gb)
+    results.figure("mpy_robot.gateway_heap_py_kb", sources, "KB", gb)
+    results.figure("mpy_robot.gateway_kept_kb", kept, "KB", gb, "kept after the imports, .mpy")
+    results.figure("mpy_robot.gateway_kept_py_kb", kept_src, "KB", gb)
     rows = _code(2048, PER_MODULE).stdout.split()
+    for name, kept_b in zip(rows[::2], rows[1::2], strict=True):
+        results.figure(f"mpy_robot.kept_{results.slug(name)}_kb", int(kept_b) / 1024, "KB", gb,
+                       f"{name}'s share of the heap kept")  # fmt: skip
     print(
         "kept per module (.mpy), in mpy_main's import order, with the submodules it imports first:"
     )
@@ -123,6 +136,9 @@ def main() -> None:
     print(
         f"target board heap                               256 KB   ({256 / mpy_kb:.2f}x headroom)"
     )
+    cb = {"py_sources_kb": src_kb, "target_board_kb": 256.0}
+    results.figure("mpy_robot.core_heap_kb", mpy_kb, "KB", cb, f"{script}, .mpy")
+    results.figure("mpy_robot.core_heap_py_kb", src_kb, "KB", cb, f"{script}, .py sources")
     rows = {}
     for name, path in (("mpy", tree), ("py", ROOT)):
         proc = _run(path, 2048, "bench/mpy_robot_probe.py")
@@ -136,6 +152,13 @@ def main() -> None:
             f"allocated {imp['allocated']:8,d} B"
         )
     r = rows["mpy"]
+    ib = {"py_kept_b": rows["py"]["imports"]["kept"], "decoder_per_sip_b": r["per_sip_decoder"]}
+    results.figure("mpy_robot.imports_kept_kb", r["imports"]["kept"] / 1024, "KB", ib)
+    results.figure("mpy_robot.imports_allocated_kb", r["imports"]["allocated"] / 1024, "KB", ib)
+    results.figure("mpy_robot.per_sip_session_kb", r["per_sip_session"] / 1024, "KB", ib,
+                   "allocated per SIP by BaseSession")  # fmt: skip
+    results.figure("mpy_robot.per_sip_decoder_kb", r["per_sip_decoder"] / 1024, "KB", ib,
+                   "allocated per SIP by the P2OS decoder")  # fmt: skip
     print(
         f"allocated per SIP: BaseSession {r['per_sip_session']:7,.0f} B, of which the P2OS "
         f"decoder alone (baseline) {r['per_sip_decoder']:7,.0f} B "

@@ -129,6 +129,37 @@ def main() -> None:
     print(f"a change on the loop -> the care home's subscriber ({len(lat)} of {N} went out, at "
           f"most one per {STATE_MIN_INTERVAL_S:g} s): {_ms(lat)}")  # fmt: skip
     print(f"  baseline, a bare paho publish -> the same subscriber: {_ms(lat_bare)}")
+    report(costs, cpu, floors, lat, lat_bare)
+
+
+def _stats(xs: list[float], scale: float) -> dict[str, float]:
+    v = sorted(xs)
+    return {"median": statistics.median(v) * scale, "p99": v[int(len(v) * 0.99)] * scale,
+            "worst": v[-1] * scale}  # fmt: skip
+
+
+def report(costs: list[float], cpu: list[float], floors: list[float], lat: list[float],
+           lat_bare: list[float]) -> None:  # fmt: skip
+    """The figures to bench/results.json: the taps' cost per tick beside the same state built
+    with nothing published, a tap that does nothing and the tick; the latency beside a bare
+    publish through the same broker."""
+    from bench import results
+
+    tb = {f"nothing_published_{k}_us": v for k, v in _stats(cpu, 1e6).items()}
+    tb |= {f"empty_tap_{k}_us": v for k, v in _stats(floors, 1e6).items()}
+    tb["tick_ms"] = TICK_MS
+    for k, v in _stats(costs, 1e6).items():
+        results.figure(f"mqtt.tick_{k}_us", v, "us", tb, "[mqtt] + [alerts] taps per tick")
+    for k, v in _stats(cpu, 1e6).items():
+        results.figure(f"mqtt.nothing_published_{k}_us", v, "us", tb)
+    for k, v in _stats(floors, 1e6).items():
+        results.figure(f"mqtt.empty_tap_{k}_us", v, "us", tb)
+    results.figure("mqtt.tick_worst_pct", max(costs) * 1e3 / TICK_MS * 100, "%", tb)
+    lb = {f"bare_{k}_ms": v for k, v in _stats(lat_bare, 1e3).items()}
+    for k, v in _stats(lat, 1e3).items():
+        results.figure(f"mqtt.change_{k}_ms", v, "ms", lb, "a change -> the care home")
+    for k, v in _stats(lat_bare, 1e3).items():
+        results.figure(f"mqtt.bare_{k}_ms", v, "ms", lb, "a bare paho publish")
 
 
 def _us(xs: list[float]) -> str:

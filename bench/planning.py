@@ -284,6 +284,73 @@ def traced_build_mb(free: np.ndarray) -> float:
         tracemalloc.stop()
 
 
+def report(got: dict) -> None:
+    """The figures to bench/results.json, each with the baselines of the same run it is read
+    against (skeletonize and the transforms for a build, a rebuild and grid A* for a change,
+    grid A* for a query).  The five Moving AI 8room maps also as their lowest and highest."""
+    from bench import results
+
+    room = got["room_640x480"]
+    base = {"skeletonize_ms": room["skeletonize_ms"] or float("nan"),
+            "labelled_distance_transform_ms": room["labelled_distance_transform_ms"],
+            "exact_distance_transform_ms": room["exact_distance_transform_ms"],
+            "astar_one_query_ms": room["astar_one_query_ms"]}  # fmt: skip
+    base = {k: v for k, v in base.items() if v == v}
+    for k, v in base.items():
+        results.figure(f"planning.room_{k}", v, "ms", base)
+    results.figure("planning.room_astar_one_query_s", room["astar_one_query_ms"] / 1e3, "s", base)
+    for robot, r in room["new_map"].items():
+        name = "point" if robot == "point robot" else "robot"
+        for k, v in r.items():
+            results.figure(f"planning.new_map_{name}_{k}", v, "" if k == "nodes" else "ms",
+                           base, f"new 640x480 map, {robot}")  # fmt: skip
+        if "skeletonize_ms" in base:
+            results.figure(f"planning.new_map_{name}_x_skeletonize",
+                           base["skeletonize_ms"] / r["build_ms"], "x", base)  # fmt: skip
+    two = base["labelled_distance_transform_ms"] + base["exact_distance_transform_ms"]
+    if "skeletonize_ms" in base:
+        results.figure("planning.transforms_share_of_skeletonize", 100 * two
+                       / base["skeletonize_ms"], "%", base)  # fmt: skip
+    sc = room["small_change"]
+    cb = {"rebuild_and_replan_ms": sc["rebuild_and_replan_ms"],
+          "astar_replan_ms": sc["astar_replan_ms"]}  # fmt: skip
+    for k in ("update_ms", "update_p95_ms", "rebuild_and_replan_ms", "astar_replan_ms"):
+        results.figure(f"planning.change_{k}", sc[k], "ms", cb, "a 0.5 m box on the path")
+    for k in ("update_changes", "update_patched", "update_blocked_paths", "update_invalid_paths"):
+        results.figure(f"planning.change_{k}", sc[k], "", cb)
+    results.figure("planning.change_x_rebuild", sc["rebuild_and_replan_ms"] / sc["update_ms"],
+                   "x", cb)  # fmt: skip
+    results.figure("planning.change_x_astar", sc["astar_replan_ms"] / sc["update_ms"], "x", cb)
+    units = {"problems": "", "found": "", "nodes": "", "median_ratio": "", "p95_ratio": ""}
+    for name, r in got["maps"].items():
+        qb = {"astar_median_ms": r["astar_median_ms"]}
+        for k, v in r.items():
+            results.figure(f"planning.{results.slug(name)}_{k}", v, units.get(k, "ms"), qb, name)
+    cpu = [r["median_plan_cpu_ms"] for r in got["maps"].values()]
+    qb = {"astar_median_ms_min": min(r["astar_median_ms"] for r in got["maps"].values())}
+    results.figure("planning.query_cpu_median_ms_min", min(cpu), "ms", qb, "over every map")
+    results.figure("planning.query_cpu_median_ms_max", max(cpu), "ms", qb, "over every map")
+    movingai_maps = [r for n, r in got["maps"].items() if n.startswith("8room_")]
+    for k in movingai_maps[0]:
+        vals = [r[k] for r in movingai_maps if k in r]
+        qb = {"astar_median_ms_min": min(r["astar_median_ms"] for r in movingai_maps)}
+        stats = [("min", min(vals)), ("max", max(vals))]
+        if k in ("problems", "found"):
+            stats.append(("sum", sum(vals)))
+        for stat, v in stats:
+            results.figure(f"planning.8room_{k}_{stat}", v, units.get(k, "ms"), qb,
+                           f"the {len(movingai_maps)} Moving AI 8room maps")  # fmt: skip
+    for name, r in got["big"].items():
+        bb = {"astar_ms": r["astar_ms"]}
+        key = results.slug(name.split()[0] if "room" in name else name.split(" 1024")[0])
+        for k, v in r.items():
+            unit = {"nodes": "", "build_traced_peak_mb": "MB", "peak_rss_mb": "MB",
+                    "build_bytes_per_cell": "B"}.get(k, "ms")  # fmt: skip
+            results.figure(f"planning.big_{key}_{k}", v, unit, bb, name)
+        results.figure(f"planning.big_{key}_build_s", r["build_ms"] / 1e3, "s", bb, name)
+        results.figure(f"planning.big_{key}_astar_s", r["astar_ms"] / 1e3, "s", bb, name)
+
+
 def main() -> int:
     print("# planning: each figure next to its baseline from this run; last column = ratio")
     results: dict = {}
@@ -301,6 +368,7 @@ def main() -> int:
         bench_queries(f"{room}room (ours) 512x512", free, roomgen.scenario(free, 300, room),
                       results, 10)  # fmt: skip
     bench_big(results)
+    report(results)
     RESULTS.parent.mkdir(exist_ok=True)
     RESULTS.write_text(json.dumps(results, indent=1))
     print(f"# written to {RESULTS.relative_to(ROOT)}")

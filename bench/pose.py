@@ -314,7 +314,74 @@ def main() -> None:
     figures = {"scores": scores(), "draws": draws_section(), "events": events_section()}
     figures["speed"] = speeds()
     save(figures)
+    report(figures)
     print(f"  (figures written to {RESULTS.relative_to(RESULTS.parents[1])} under 'pose')")
+
+
+def report(figures: dict) -> None:
+    """The figures to bench/results.json, each with the same-run baselines it is read against:
+    scores beside the naive baseline, onset latencies beside the bound any detector has on the
+    same nights, speeds beside the plain numpy and naive runs."""
+    from bench import results
+
+    sc, dr, ev, sp = figures["scores"], figures["draws"], figures["events"], figures["speed"]
+    for what in ("mission", "five"):
+        base = {"naive": sc[f"emulated8_{what}_naive"]}
+        for kind in ("bayes", "fuzzy", "naive"):
+            results.figure(f"pose.emulated8_{what}_{kind}", sc[f"emulated8_{what}_{kind}"], "",
+                           base, f"LOSO balanced accuracy, 8 people, {what}, {kind}")  # fmt: skip
+    for task in ("side", "raised"):
+        base = {"naive": sc[f"pmd_{task}_naive"]}
+        for kind in ("bayes", "naive"):
+            results.figure(f"pose.pmd_{task}_{kind}", sc[f"pmd_{task}_{kind}"], "", base)
+    side = {"naive": sc["pmd_side_naive"], "bayes": sc["pmd_side_bayes"]}
+    fam = sc["pmd_side_families"].values()
+    results.figure("pose.pmd_side_ceiling", sc["pmd_side_ceiling"], "", side)
+    results.figure("pose.pmd_side_families_min", min(fam), "", side, "six other families")
+    results.figure("pose.pmd_side_families_max", max(fam), "", side, "six other families")
+    naive = {"naive_mission_median": dr["naive mission"]["median"]}
+    for name, got in dr.items():
+        for stat in ("median", "worst"):
+            results.figure(f"pose.draws_{results.slug(name)}_{stat}", got[stat], "", naive,
+                           f"draws {DRAWS[0]}-{DRAWS[-1]}: {name}, {stat}")  # fmt: skip
+    n0, b = ev["night0"], ev["bound"]
+    bound = {"bound_median_s": b["median_s"], "bound_p95_s": b["p95_s"]}
+    for k in ("n", "missed", "false", "median_s", "p95_s", "side_right", "sat_up_median_s",
+              "sat_up_p95_s", "sat_up_false"):  # fmt: skip
+        unit = "s" if k.endswith("_s") else ""
+        if n0[k] == n0[k]:  # NaN: nothing to take a median of (no sit-up seen)
+            results.figure(f"pose.night0_{k}", n0[k], unit, bound, "generated night 0, 8 h")
+    results.figure("pose.night0_seen", n0["n"] - n0["missed"], "", bound)
+    if n0["side_right"] == n0["side_right"]:
+        right = round(n0["side_right"] * (n0["n"] - n0["missed"]))
+        results.figure(
+            "pose.night0_side_right_n", right, "", bound, "sit-ups seen on the right side"
+        )
+    for k in ("n", "allowed_false", "median_s", "p95_s", "side_right_at_1s"):
+        unit = "s" if k.endswith("_s") else ""
+        results.figure(
+            f"pose.bound_{k}",
+            b[k],
+            unit,
+            bound,
+            f"any monotone detector, nights {BOUND_NIGHTS[0]}-{BOUND_NIGHTS[-1]}",
+        )
+    w, us = sp["windows_per_s"], sp["us_per_sample"]
+    wb = {"numpy_mean_per_s": w["numpy_mean"], "naive_per_s": w["naive"]}
+    ub = {"ring_buffer_us": us["ring_buffer"], "naive_live_us": us["naive_live"],
+          "budget_80hz_us": 12500.0}  # fmt: skip
+    for k, v in w.items():
+        results.figure(f"pose.windows_per_s_{k}", v, "windows/s", wb)
+    for k in ("bayes", "fuzzy"):
+        v = w[f"features_{k}"]
+        results.figure(f"pose.{k}_x_numpy_mean", v / w["numpy_mean"], "x", wb)
+        results.figure(f"pose.{k}_x_naive", v / w["naive"], "x", wb)
+    for k, v in us.items():
+        results.figure(f"pose.us_per_sample_{k}", v, "us", ub)
+    for k in ("bayes", "fuzzy"):
+        v = us[f"tracker_{k}"]
+        results.figure(f"pose.tracker_{k}_x_ring", v / us["ring_buffer"], "x", ub)
+        results.figure(f"pose.tracker_{k}_x_naive_live", v / us["naive_live"], "x", ub)
 
 
 def speeds() -> dict:

@@ -108,9 +108,22 @@ def main() -> None:
           f"{own * 100:.1f} % of its gateway's CPU; the file grows "
           f"{mean('bytes_per_s', True) / 1e3:.0f} kB/s, "
           f"{sum(r['dropped'] for r in runs[True])} camera frames dropped")  # fmt: skip
+    from bench import results
+
+    rb = {"without_pct_of_core": base * 100, "budget_pct": BUDGET * 100}
+    results.figure("record.without_pct_of_core", base * 100, "%", rb, "without --record")
+    results.figure("record.with_pct_of_core", with_rec * 100, "%", rb, "with --record")
+    results.figure("record.extra_pct", extra * 100, "%", rb, "recording's share of its CPU")
+    results.figure("record.thread_pct", own * 100, "%", rb, "the recorder thread's own share")
+    results.figure("record.file_kBps", mean("bytes_per_s", True) / 1e3, "kB/s", rb)
+    results.figure("record.frames_dropped", sum(r["dropped"] for r in runs[True]), "", rb)
+    results.figure("record.fps_without", mean("fps", False), "frames/s", rb)
+    results.figure("record.fps_with", mean("fps", True), "frames/s", rb)
     spread = [r["cpu"] * 100 for rec in (False, True) for r in runs[rec]]
     print("  each run (% of a core): " + ", ".join(f"{c:.1f}" for c in spread)
           + " (without, then with)")  # fmt: skip
+    results.figure("record.run_spread_pct", max(spread) - min(spread), "%", rb,
+                   "highest run minus lowest, % of a core")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -25,6 +25,14 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results.json"
 
 _run: dict[str, dict[str, Any]] = {}  # section -> key -> figure, this run
+_started: dict[str, tuple[float, tuple[float, float, float]]] = {}  # section -> (t0, load)
+_stamps: dict[str, dict[str, Any]] = {}  # section -> its run's stamp, once it has finished
+
+
+def started(section: str) -> None:
+    """A section begins: its time and the machine's load then go into its stamp (a shared
+    machine's figures are read against the load they were measured under)."""
+    _started[section] = (time.monotonic(), os.getloadavg())
 
 
 def figure(key: str, value: float, unit: str, baselines: dict[str, float] | None = None,
@@ -44,6 +52,12 @@ def figure(key: str, value: float, unit: str, baselines: dict[str, float] | None
     return value
 
 
+def slug(text: str) -> str:
+    """A key part from a label: "16room 1024x1024" -> "16room_1024x1024"."""
+    out = "".join(c if c.isalnum() else "_" for c in text.lower())
+    return "_".join(p for p in out.split("_") if p)
+
+
 def run_figures() -> dict[str, dict[str, Any]]:
     return {s: dict(f) for s, f in _run.items()}
 
@@ -55,14 +69,26 @@ def load(path: Path = RESULTS) -> dict[str, Any]:
         return json.load(f)
 
 
+def finished(section: str) -> None:
+    """A section ends: its stamp (when, where, how long, the load before and after) is fixed."""
+    t0, load = _started.pop(section, (None, None))
+    run = {"at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+           "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+           "python": platform.python_version(),
+           "load_avg_end": [round(x, 2) for x in os.getloadavg()]}  # fmt: skip
+    if t0 is not None:
+        run["load_avg_start"] = [round(x, 2) for x in load]
+        run["secs"] = round(time.monotonic() - t0, 1)
+    _stamps[section] = run
+
+
 def save(path: Path = RESULTS) -> Path:
     """Merge this run's sections into the file (atomically: a reader sees old or new, whole)."""
     doc = load(path)
-    stamp = {"at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-             "machine": f"{platform.machine()}, {os.cpu_count()} cores",
-             "python": platform.python_version()}  # fmt: skip
     for section, figures in _run.items():
-        doc["sections"][section] = {"run": stamp, "figures": figures}
+        if section not in _stamps:
+            finished(section)
+        doc["sections"][section] = {"run": _stamps[section], "figures": figures}
     tmp = path.with_suffix(".json.tmp")
     with open(tmp, "w") as f:
         json.dump(doc, f, indent=1, sort_keys=True)

@@ -94,6 +94,8 @@ def main() -> None:
     results.figure("room_loop.heartbeat_gap_ms", _gaps(beats) * 1000, "ms", base)
     results.figure("room_loop.frame_gap_ms", _gaps(frames) * 1000, "ms", base)
     results.figure("room_loop.perception_max_ms", loop["perception_max_ms"], "ms", base)
+    results.figure("room_loop.pose_fix_gap_ms", _gaps(fixes) * 1000, "ms", base)
+    results.figure("room_loop.planning_s", t_end - t_plan, "s", base, "the window measured")
     print(f"the room gateway on the emulated home: {loop['plan_jobs']} plan jobs (1 plan, "
           f"{len(took) - 2} replans, the rest re-validations of the path ahead) in "
           f"{t_end - t_plan:.1f} s; budget {BUDGET_MS:.0f} ms")  # fmt: skip

@@ -169,6 +169,8 @@ def parallax_report(calib: FloorCalibration, r: Renderer, calib_ms: float) -> No
     naive = np.hypot(*(calib.to_floor(seen) - pts).T)  # the top taken to be on the floor
     ours = np.hypot(*(calib.to_floor(seen, z) - pts).T)
     results.figure("vision.top_off_naive_median_cm", float(np.median(naive)) * 100, "cm")
+    results.figure("vision.top_off_naive_max_cm", float(naive.max()) * 100, "cm")
+    results.figure("vision.calibration_ms", calib_ms, "ms")
     results.figure("vision.top_off_plane_max_cm", float(ours.max()) * 100, "cm",
                    {"naive_median_cm": float(np.median(naive)) * 100})  # fmt: skip
     results.figure("vision.focal_error_pct", abs(cam.intrinsics.f / truth.f - 1) * 100, "%")

@@ -13,6 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from bench import results
 from bench.vision import per_frame_ms
 from host.room.web import ROADMAP_EVERY_S
 from host.room.web_draw import Overlay, Scene, encode_jpeg, roadmap_cells
@@ -69,6 +70,12 @@ def main() -> None:
     rm = median_ms(lambda k: roadmap_cells(seen[k].blocked, CLEARANCE_M / grid.cell), 5)
     jpeg_kb = len(picture(0)) / 1024
     web_share = (draw * WEB_FPS + rm / ROADMAP_EVERY_S) / (perceive * CAMERA_FPS)
+    wb = {"perception_ms": perceive, "camera_fps": CAMERA_FPS, "web_fps": WEB_FPS}
+    results.figure("web.picture_ms", draw, "ms", wb, "overlay + JPEG q70, 640x480")
+    results.figure("web.roadmap_ms", rm, "ms", wb, f"at most every {ROADMAP_EVERY_S:g} s")
+    results.figure("web.perception_ms", perceive, "ms", wb, "baseline: perception a frame")
+    results.figure("web.jpeg_kb", jpeg_kb, "KB", wb)
+    results.figure("web.share_of_perception_pct", 100 * web_share, "%", wb)
     print(
         f"web picture (overlay + JPEG q70, 640x480): {draw:6.2f} ms, {jpeg_kb:.0f} KB; "
         f"roadmap for it {rm:6.2f} ms (at most every {ROADMAP_EVERY_S:g} s); baseline "

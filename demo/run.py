@@ -424,6 +424,7 @@ def summarise(night: Night) -> dict[str, Any]:
         "success": bool(ok),
         "scenario": tr.get("scenario"),
         "mission_sequence": seq,
+        "sat_up_onset_t": night.onset if night.onset is not None else nan,  # scenario t
         "sat_up_onset_to_dispatch_s": (
             night.dispatch - night.onset if night.dispatch is not None else nan
         ),  # fmt: skip
