@@ -1,9 +1,22 @@
-"""`python -m bench.readme [--check]`: the README's tagged figures, from bench/results.json.
+"""`python -m bench.readme [--write | --check]`: the README's figures, from bench/results.json.
 
 A tagged figure is a number, an optional unit, and `<!--bench:section.name-->` right after it
-(bench/results.py).  Without `--check` every tagged number is rewritten from the file, in the
-precision it is written with; with `--check` nothing is written and every difference is listed
-(exit 1).  Thousands are grouped with a space, as the README writes them.
+(bench/results.py).  With `--write` (the default) every tagged number is rewritten from the
+file, in the precision it is written with; with `--check` nothing is written and every
+difference is listed (exit 1).  Thousands are grouped with a space, as the README writes them.
+
+A figure a test measures and holds instead is tagged `<!--held:tests/test_x.py::name-->`: the
+test file must hold a figure of that name with the `held` fixture (tests/conftest.py).
+
+Every other number with a unit of measurement (ms, µs, s, %, ×, B, KB, MB, m, m/s, cm, px, °) the
+README states must be a fact of the design, not a measurement (on SPEC below, each with why it
+is one), or a figure a test measures but does not yet hold by name (on TESTED, with the test:
+the list of what is left to do).  Any other is listed by `untagged()` (and `--check`): a figure
+nothing reproduces.  Hertz, hours, units written out and unitless ratios are not looked for.
+
+After `make bench`: `python -m bench.readme --write` rewrites the tagged figures and lists what
+a rewrite cannot mend (exit 1): a tag the file does not have, a held tag no test holds, an
+untagged figure.
 """
 
 from __future__ import annotations
@@ -15,10 +28,198 @@ from pathlib import Path
 from bench import results
 
 README = results.ROOT / "README.md"
+# The number starts a word (not "95" of "p95 184 ms"); a unit has no digits or brackets (not
+# " (40" of "640×480 (40").
 TAG = re.compile(
-    r"(?P<num>-?\d{1,3}(?:[  ]\d{3})+(?:\.\d+)?|-?\d+(?:\.\d+)?)"
-    r"(?P<unit>[^\S\n]?[^\s<\d][^\s<]*)?<!--bench:(?P<key>[\w.]+)-->"
+    r"(?<![\w.])(?P<num>-?\d{1,3}(?:[  ]\d{3})+(?:\.\d+)?|-?\d+(?:\.\d+)?)"
+    r"(?P<unit>[^\S\n]?[^\s<\d()\[\],;|][^\s<\d()\[\],;|]*)?<!--bench:(?P<key>[\w.]+)-->"
 )
+
+
+HELD = re.compile(r"<!--held:(?P<file>[\w/.-]+)::(?P<name>[^>]+?)-->")
+_NUM = r"\d+(?:[  ]\d{3})*(?:\.\d+)?"
+UNIT = r"(?:ms|µs|us|s|frames/s|windows/s|kB/s|×|%|KB|kB|MB|B|m/s|cm|m|px|°)"
+# A number (or range) with a unit, not inside a word or another number, and not tagged.
+FIGURE = re.compile(
+    rf"(?<![\w.,/=])(?P<fig>{_NUM}(?:\s?[–-]\s?{_NUM})?[^\S\n]?{UNIT})(?![\w/])"
+    r"(?!<!--(?:bench|held):)"
+)
+CODE = re.compile(r"```.*?```|`[^`\n]*`|<!--.*?-->", re.S)
+
+# Facts of the design or its data, not measurements: a value as written, and why it is one.
+SPEC: dict[str, str] = {
+    # protocol and links
+    "200 ms": "the board link's last retransmission delay (25, 50, 100, 200 ms)",
+    "500 ms": "the robot's radio-silence rule, as the room loop's bench prints it",
+    "100 ms": "the Pioneer's SIP period (P2OS)",
+    "2 s": "the Pioneer's watchdog, the bootloader's wait, a RestartSec, reconnect_max_s",
+    "2.5 s": "a radio command's default deadline",
+    "8 ms": "the emulated radio channel's mean latency (configured)",
+    "3 s": "command_max_age_s's default; the test's radio cut",
+    # safety rules and mission settings
+    "0.5 s": "the radio-silence rule; the speed ramp's look-ahead; HEARTBEAT's period",
+    "1 s": "the pose fix's age limit; a stale person; a recording chunk; [record] interval",
+    "0.3 m/s": "the speed limit near the person, and the room's speed per path",
+    "0.5 m/s": "the robot's own speed limit away from the person (config default)",
+    "0.2 s": "the robot's pose report period; MQTT's minimum state interval; a test's bound",
+    "5 s": "settle times and outages the tests and rules are made of",
+    "30 s": "the maintained background's learning time (UpkeepConfig.absorb_s)",
+    "90 s": "the maintained background's motion memory; the demo's length",
+    "5 cm": "the planner's margin around the robot",
+    "15 %": "PathKeeper's shorter-path threshold",
+    "50 ms": "the room loop's stall budget and its tick",
+    "12 cm": "the IR touch's distance",
+    "0.4 s": "the IR touch's dwell",
+    "6 s": "the sit-up onset's cancel time",
+    "20 s": "the enrolment's length",
+    "600 s": "NIGHTSTAND_SOAK_S's default",
+    "1 px": "the saved camera's reproduction check, and the calibration's bound",
+    "5 %": "the configured focal length's tolerance; the drift a test injects",
+    "4°": "the tilt above which the focal length is checked",
+    "10°": "the emulated camera's tilt",
+    "30°": "PMD's raised-head threshold (the data's own labels)",
+    "0–20°": "PMD's head-of-bed angles (the data's own labels)",
+    "50–60°": "PMD's head-of-bed angles (the data's own labels)",
+    "45–65°": "the emulator's one-knee-up flexion",
+    "70–85°": "the emulator's earlier one-knee-up flexion",
+    "256 KB": "an RP2350's SRAM, the target board heap",
+    "336 KB": "the heap the demo and the tests give the MicroPython robot gateway (MPY_HEAP)",
+    "390 px": "a phone's screen width the page is laid out for",
+    "10 %": "a budget (recording's CPU); the radio loss a test injects",
+    "20 %": "the radio loss the bench injects",
+    "30 %": "the 1024x1024 random map's clutter",
+    "1 ms": "the query-time goal",
+    "3 ms": "the small-change goal",
+    "20×": "the build goal",
+    "1.0 s": "the sit-up onset's bar (median)",
+    "1.5 s": "the sit-up onset's bar (p95), and the dispatch bar",
+    "12 500 µs": "the time between two samples at 80 Hz",
+    "150 ms": "the fix delay a test injects",
+    "10 ms": "the planning tests' bound on a query's CPU time",
+    # geometry of the room, the robot and the tests' set-ups
+    "0.3 m": "the chair scenario's trigger; the keep-out margin; the bed's unlearnt band",
+    "1 m": "the slow zone around the person",
+    "0.5 m": "the speed ramp beyond the slow zone; the bench's box",
+    "0.7 m": "the nightstand's top above the floor",
+    "2.6 m": "the emulated camera's height",
+    "1.3 m": "how high above the bed the keep-out zone reaches",
+    "0.35 m": "the nightstand's radius and margin",
+    "2.1 m": "the robot gateway test's path",
+    "0.8 m": "where the robot gateway test reports the person",
+    # the firmware's budgets (firmware/avr/Makefile)
+    "8 192 B": "a budget",
+    "14 336 B": "a budget",
+    "4 096 B": "a budget",
+    "512 B": "a budget",
+    "768 B": "a budget",
+    "256 B": "a budget",
+    "15.2 KB": "StandardFirmataPlus's flash (its build)",
+    "1.27 KB": "and its RAM",
+}
+
+# Figures a test measures (and prints) but does not yet hold by name with the `held` fixture,
+# and no bench section produces: as written, and the test that measures each.  Not facts: the
+# list of what is left to move to a `held` tag or a bench section (issue 15).  Nothing may be
+# added to it; a figure the README starts to state is tagged instead.
+TESTED: dict[str, str] = {
+    # the firmware's sizes (avr-size, printed by `make firmware`)
+    "8 118 B": "tests/test_firmware_build.py",
+    "495 B": "tests/test_firmware_build.py",
+    "4 084 B": "tests/test_firmware_build.py",
+    "237 B": "tests/test_firmware_build.py",
+    "74 B": "tests/test_firmware_build.py",
+    "12 B": "tests/test_firmware_build.py",
+    "0.44 m": "tests/test_room_gateway.py",
+    # firmware timing in simavr
+    "110–130 µs": "tests/test_firmware_sim.py",
+    "1.4–1.8 ms": "tests/test_firmware_sim.py",
+    "1 µs": "tests/test_firmware_sim.py",
+    # bed sensing on PMD and on the 48 h of generated nights
+    "2–10 %": "tests/test_pose_accuracy.py",
+    "1.2 s": "tests/test_pose_events.py; tests/test_room_gateway.py",
+    "3.4 s": "tests/test_pose_events.py",
+    "0.60 s": "tests/test_pose_events.py",
+    "0.90 s": "tests/test_pose_events.py",
+    # the robot's core and its MicroPython gateway
+    "0.4 cm": "tests/test_robot_closed_loop.py",
+    "0.8 cm": "tests/test_robot_closed_loop.py",
+    "300 KB": "tests/test_robot_mpy_gateway.py",
+    "328 KB": "tests/test_robot_mpy_gateway.py",
+    "320 KB": "tests/test_robot_mpy_gateway.py",
+    "26–35 ms": "tests/test_robot_mpy_gateway.py",
+    "8 KB": "tests/test_robot_mpy_gateway.py",
+    "43 KB": "tests/test_robot_mpy_gateway.py",
+    "10 cm": "tests/test_robot_mpy_gateway.py",
+    "0.25 m/s": "tests/test_robot_mpy_gateway.py",
+    "0.7 s": "tests/test_robot_mpy_gateway.py",
+    "6 cm": "tests/mpy/check_robot_loop.py",
+    # the gateways as processes
+    "25 s": "tests/test_room_gateway.py",
+    "0.02 s": "tests/test_room_gateway.py",
+    "8 px": "tests/test_web.py",
+    "26 s": "tests/test_web.py",
+    "80 s": "tests/test_web.py",
+    "45–60 s": "tests/test_record.py; tests/test_foxglove.py",
+    "65 s": "tests/test_robot_gateway.py",
+    "0.17 m/s": "tests/test_robot_gateway.py",
+    "0.04–0.21 s": "tests/test_robot_gateway.py",
+    "0.22–0.42 s": "tests/test_robot_gateway.py",
+    "11 ms": "tests/test_robot_gateway.py",
+    # faults, end to end
+    "150–165 s": "tests/test_e2e_faults.py",
+    "1–8 cm": "tests/test_e2e_faults.py",
+    "90–98 %": "tests/test_e2e_faults.py",
+    "0.37–0.54 s": "tests/test_e2e_faults.py",
+    "0.8–1.1 s": "tests/test_e2e_faults.py",
+    "0.3–0.8 s": "tests/test_e2e_faults.py",
+    "0.42–0.67 s": "tests/test_e2e_faults.py",
+    "3–92 ms": "tests/test_e2e_faults.py",
+    "1.80–1.97 s": "tests/test_e2e_faults.py",
+    "0.06–0.23 s": "tests/test_e2e_faults.py",
+    "5–45 %": "tests/test_demo.py (BACKEND=avr, make soak)",
+    # the care home over MQTT
+    "3.8 s": "tests/test_mqtt.py",
+    "1.6 s": "tests/test_mqtt.py",
+    # perception's accuracy over the rendered frames
+    "0.13–0.18 cm": "tests/test_vision_robot.py",
+    "0.6 cm": "tests/test_vision_robot.py",
+    "0.3–0.4°": "tests/test_vision_robot.py",
+    "2.3°": "tests/test_vision_robot.py",
+}
+
+
+def stated(text: str) -> list[tuple[int, str]]:
+    """Every number with a unit the README states and does not tag: (line, figure as written,
+    spaces normalised).  Code (fenced, inline) and comments are not statements."""
+
+    def blank(m: re.Match) -> str:
+        keep = m.group(0).startswith("<!--") and ("bench:" in m.group(0) or "held:" in m.group(0))
+        return m.group(0) if keep else re.sub(r"[^\n]", " ", m.group(0))
+
+    clean = CODE.sub(blank, text)
+    return [(text.count("\n", 0, m.start()) + 1, re.sub(r"\s+", " ", m["fig"]))
+            for m in FIGURE.finditer(clean)]  # fmt: skip
+
+
+def untagged(text: str) -> list[str]:
+    """Every number with a unit that is neither tagged, held by a test, a fact on SPEC, nor
+    on TESTED (measured by a test, not yet held)."""
+    return [f"README.md:{line}: {fig!r} is neither tagged to bench/results.json, held by a test, "
+            "nor a design fact on bench/readme.py's SPEC"
+            for line, fig in stated(text) if fig not in SPEC and fig not in TESTED]  # fmt: skip
+
+
+def unheld(text: str, root: Path = results.ROOT) -> list[str]:
+    """Every held tag whose test file does not hold a figure of that name."""
+    out = []
+    for m in HELD.finditer(text):
+        line = text.count("\n", 0, m.start()) + 1
+        f = root / m["file"]
+        if not f.exists():
+            out.append(f"README.md:{line}: {m['file']} does not exist")
+        elif not re.search(r"held\(\s*f?\"" + re.escape(m["name"]), f.read_text()):
+            out.append(f"README.md:{line}: {m['file']} holds no figure {m['name']!r}")
+    return out
 
 
 def parse_number(text: str) -> tuple[float, int]:
@@ -68,11 +269,15 @@ def rewrite(text: str, doc: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """`python -m bench.readme [--write | --check]`: rewrite (the default) or only check."""
     argv = sys.argv[1:] if argv is None else argv
+    if any(a not in ("--write", "--check") for a in argv) or len(argv) > 1:
+        print("usage: python -m bench.readme [--write | --check]", file=sys.stderr)
+        return 2
     doc = results.load()
     text = README.read_text()
     if "--check" in argv:
-        found = problems(text, doc)
+        found = problems(text, doc) + unheld(text) + untagged(text)
         for p in found:
             print(p)
         return 1 if found else 0
@@ -80,7 +285,10 @@ def main(argv: list[str] | None = None) -> int:
     if new != text:
         Path(README).write_text(new)
     print(f"README.md: {len(tags(new))} tagged figures from {results.RESULTS.name}")
-    return 0
+    left = problems(new, doc) + unheld(new) + untagged(new)  # what a rewrite cannot mend
+    for p in left:
+        print(p)
+    return 1 if left else 0
 
 
 if __name__ == "__main__":

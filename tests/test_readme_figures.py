@@ -25,3 +25,39 @@ def test_the_check_fails_on_a_figure_the_bench_does_not_have_or_states_otherwise
     assert readme.problems(changed, doc), "a changed figure must be found"
     unknown = text.replace(f"<!--bench:{m['key']}-->", "<!--bench:protocol.no_such-->", 1)
     assert any("does not produce" in p for p in readme.problems(unknown, doc))
+
+
+def test_every_figure_with_a_unit_is_tagged_held_or_a_design_fact():
+    """No number with a unit of measurement in the README that nothing reproduces: each is a
+    bench figure (tagged), a test's held figure (tagged), or on bench/readme.py's SPEC or
+    TESTED lists."""
+    text = readme.README.read_text()
+    assert readme.untagged(text) == []
+    assert readme.unheld(text) == []
+
+
+def test_the_lists_name_only_what_the_readme_states_and_tests_that_exist():
+    text = " ".join(readme.README.read_text().split())
+    for fig in [*readme.SPEC, *readme.TESTED]:
+        assert fig in text, f"{fig!r} is on a list in bench/readme.py but not in the README"
+    for fig, where in readme.TESTED.items():
+        for f in where.split("; "):
+            assert (results.ROOT / f.split(" ")[0]).exists(), (fig, f)
+
+
+def test_the_figure_check_fails_on_a_figure_nothing_reproduces():
+    text = readme.README.read_text()
+    at = text.index("## Known gaps")
+    for stated in ("12.3 ms", "4 000 frames/s", "0.7 %", "2.5×", "13 KB", "0.2 m/s", "3.4 cm"):
+        bad = text[:at] + f"It now takes {stated} here.\n" + text[at:]
+        (p,) = readme.untagged(bad)
+        assert repr(stated) in p and "README.md:" in p
+    # the same figure tagged, held, or a design fact on SPEC is not flagged
+    ok = text[:at] + "A 12.3 ms<!--bench:protocol.board_fps--> and 2 s, 0.5 s.\n" + text[at:]
+    assert readme.untagged(ok) == []
+    held = text[:at] + "3 cm<!--held:tests/test_e2e_runs.py::no such figure-->\n" + text[at:]
+    assert readme.untagged(held) == []
+    (p,) = readme.unheld(held)
+    assert "holds no figure 'no such figure'" in p
+    # a figure in code (a config example, a command line) is not a statement
+    assert readme.untagged(text[:at] + "`sleep 12.3 s`\n" + text[at:]) == []

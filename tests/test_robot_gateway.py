@@ -202,13 +202,13 @@ def drive_until_moving(room: Room, speed: float = 0.2) -> int:
     return pid
 
 
-def test_drives_a_path_to_its_end_by_truth(rig):
+def test_drives_a_path_to_its_end_by_truth(rig, held):
     home, robot, room = rig
     pid = room.send_path([START, GOAL])
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 25, "arrival")
     x, y, _ = room.truth()
     err = math.hypot(x - GOAL[0], y - GOAL[1])
-    assert err < 0.10, f"arrived {err:.3f} m from the goal (truth)"
+    held("robot gateway: arrival from the goal (truth)", err, "<", 0.10, "m")
     assert home.world.truth()["collisions"] == 0
     trips = [e for e in robot.events("trip") if e["reason"] == "arrived"]
     assert trips and trips[-1]["path_id"] == pid
@@ -216,7 +216,7 @@ def test_drives_a_path_to_its_end_by_truth(rig):
     print(f"trip of {trips[-1]['distance_m']} m in {trips[-1]['duration_s']} s: "
           f"average {avg} m/s (the demo's baseline: 0.17 m/s over 1.2 m); "
           f"arrival error {err * 100:.1f} cm")  # fmt: skip
-    assert avg > 0.25
+    held("robot gateway: a 2.1 m trip's average speed", avg, ">", 0.25, "m/s")
     # ROBOT_POSE is stamped with the robot's monotonic clock, the one this process reads too
     lat = sorted(t - f["t_ms"] / 1000.0 for t, n, f in room.received if n == "ROBOT_POSE")
     print(
@@ -236,7 +236,7 @@ def test_drives_a_path_to_its_end_by_truth(rig):
     assert "arrived" in out.stdout and "pioneer" in out.stdout
 
 
-def test_slow_within_1_m_of_the_person_full_speed_elsewhere(rig):
+def test_slow_within_1_m_of_the_person_full_speed_elsewhere(rig, held):
     home, robot, room = rig
     person = (2.4, 1.3)  # where the room says the person stands: 0.8 m from the path
     room.person_at = person
@@ -261,12 +261,13 @@ def test_slow_within_1_m_of_the_person_full_speed_elsewhere(rig):
           f"{len(near)} samples; "
           f"elsewhere max {max(far):.3f} m/s; the base was told at most {max(told):.3f} m/s "
           "there")  # fmt: skip
-    assert near and max(near) <= 0.31
-    assert max(far) >= 0.42
+    assert near
+    held("robot gateway: true wheel speed within 1 m of the person", max(near), "<=", 0.31, "m/s")
+    held("robot gateway: true wheel speed elsewhere", max(far), ">=", 0.42, "m/s")
 
 
 @pytest.mark.slow  # make test: tests/test_e2e_faults.py, with both gateways running
-def test_radio_cut_stops_the_base_and_the_trip_resumes(rig):
+def test_radio_cut_stops_the_base_and_the_trip_resumes(rig, held):
     home, robot, room = rig
     pid = drive_until_moving(room, 0.3)
     v0 = setpoint(home)[0]
@@ -287,8 +288,9 @@ def test_radio_cut_stops_the_base_and_the_trip_resumes(rig):
         last = now
     print(f"radio cut at {v0:.2f} m/s: base told to stop after {told:.3f} s (limit 0.5 s + "
           f"one control step), at standstill (truth) after {still} s")  # fmt: skip
-    assert told <= 0.6
-    assert still is not None and still <= 0.6 + v0 / 0.6 + 0.3
+    held("robot gateway: radio cut -> base told to stop", told, "<=", 0.6, "s")
+    assert still is not None
+    held("robot gateway: radio cut -> standstill (truth)", still, "<=", 0.6 + v0 / 0.6 + 0.3, "s")
     assert robot.events("safety_stop")[-1]["reason"] == "radio_silent"
     room.sending = True
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 25, "arrival after")
@@ -319,7 +321,7 @@ def test_stop_command_stops_the_base(rig):
 
 
 @pytest.mark.slow  # make test: tests/test_e2e_faults.py, with both gateways running
-def test_sigterm_mid_drive_stops_the_base_at_once(rig):
+def test_sigterm_mid_drive_stops_the_base_at_once(rig, held):
     home, robot, room = rig
     drive_until_moving(room, 0.3)
     t0 = time.monotonic()
@@ -336,14 +338,14 @@ def test_sigterm_mid_drive_stops_the_base_at_once(rig):
         f"the gateway's loop: worst stall {stats['max_stall_s'] * 1000:.0f} ms "
         f"({stats['max_stall_name']})"
     )
-    assert told <= 0.2
+    held("robot gateway: SIGTERM -> base told STOP", told, "<=", 0.2, "s")
     assert rc == 0
     assert robot.events("base_stopped")
     assert robot.status()["stopped"] == "signal SIGTERM"
 
 
 @pytest.mark.slow  # make test: tests/test_e2e_faults.py, with both gateways running
-def test_sigkill_is_stopped_by_the_base_watchdog(rig):
+def test_sigkill_is_stopped_by_the_base_watchdog(rig, held):
     home, robot, room = rig
     drive_until_moving(room, 0.3)
     trips = home.devices["pioneer"].stats()["watchdog_trips"]
@@ -356,7 +358,7 @@ def test_sigkill_is_stopped_by_the_base_watchdog(rig):
     room.run_until(lambda: true_speed(room) < 0.01, 3, "standstill")
     print(f"SIGKILL mid-drive: the base's watchdog stopped it after {tripped:.2f} s (2 s + "
           f"the keep-alive period)")  # fmt: skip
-    assert tripped <= 2.8
+    held("robot gateway: SIGKILL -> the base's watchdog stops it", tripped, "<=", 2.8, "s")
 
 
 @pytest.mark.slow  # make test: tests/test_e2e_faults.py, with both gateways running
