@@ -61,3 +61,21 @@ def test_the_figure_check_fails_on_a_figure_nothing_reproduces():
     assert "holds no figure 'no such figure'" in p
     # a figure in code (a config example, a command line) is not a statement
     assert readme.untagged(text[:at] + "`sleep 12.3 s`\n" + text[at:]) == []
+
+
+def test_a_rewrite_from_another_run_leaves_the_readme_checkable():
+    """What `python -m bench.readme` does after the next `make bench`: every figure different
+    (larger, smaller, past 10 000, negative), every tag still found, and the check still clean."""
+    import copy
+
+    doc = results.load()
+    text = readme.README.read_text()
+    for factor in (1.37, 0.04, 123.0, -0.5):
+        other = copy.deepcopy(doc)
+        for sec in other["sections"].values():
+            for fig in sec["figures"].values():
+                fig["value"] *= factor
+        new = readme.rewrite(text, other)
+        assert [m["key"] for m in readme.tags(new)] == [m["key"] for m in readme.tags(text)]
+        assert readme.problems(new, other) == [], factor
+        assert readme.untagged(new) == [], factor
