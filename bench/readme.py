@@ -141,8 +141,6 @@ TESTED: dict[str, str] = {
     "0.60 s": "tests/test_pose_events.py",
     "0.90 s": "tests/test_pose_events.py",
     # the robot's core and its MicroPython gateway
-    "0.4 cm": "tests/test_robot_closed_loop.py",
-    "0.8 cm": "tests/test_robot_closed_loop.py",
     "300 KB": "tests/test_robot_mpy_gateway.py",
     "328 KB": "tests/test_robot_mpy_gateway.py",
     "320 KB": "tests/test_robot_mpy_gateway.py",
@@ -180,11 +178,6 @@ TESTED: dict[str, str] = {
     # the care home over MQTT
     "3.8 s": "tests/test_mqtt.py",
     "1.6 s": "tests/test_mqtt.py",
-    # perception's accuracy over the rendered frames
-    "0.13–0.18 cm": "tests/test_vision_robot.py",
-    "0.6 cm": "tests/test_vision_robot.py",
-    "0.3–0.4°": "tests/test_vision_robot.py",
-    "2.3°": "tests/test_vision_robot.py",
 }
 
 
@@ -209,6 +202,19 @@ def untagged(text: str) -> list[str]:
             for line, fig in stated(text) if fig not in SPEC and fig not in TESTED]  # fmt: skip
 
 
+HELD_CALL = re.compile(r'held\(\s*(?P<f>f?)"(?P<name>(?:[^"\\]|\\.)*)"')
+
+
+def held_names(source: str) -> list[re.Pattern]:
+    """The names a test file holds figures by: each `held("name", ...)`, and each
+    `held(f"... {x} ...", ...)` as a pattern (what the placeholder stands for is any text)."""
+    out = []
+    for m in HELD_CALL.finditer(source):
+        parts = re.split(r"\{[^{}]*\}", m["name"]) if m["f"] else [m["name"]]
+        out.append(re.compile(".+".join(re.escape(x) for x in parts) + r"\Z"))
+    return out
+
+
 def unheld(text: str, root: Path = results.ROOT) -> list[str]:
     """Every held tag whose test file does not hold a figure of that name."""
     out = []
@@ -217,7 +223,7 @@ def unheld(text: str, root: Path = results.ROOT) -> list[str]:
         f = root / m["file"]
         if not f.exists():
             out.append(f"README.md:{line}: {m['file']} does not exist")
-        elif not re.search(r"held\(\s*f?\"" + re.escape(m["name"]), f.read_text()):
+        elif not any(p.match(m["name"]) for p in held_names(f.read_text())):
             out.append(f"README.md:{line}: {m['file']} holds no figure {m['name']!r}")
     return out
 

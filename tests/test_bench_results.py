@@ -110,3 +110,17 @@ def test_a_tag_takes_only_its_own_number():
     assert [m["num"] for m in readme.tags(text)] == ["184", "300", "2.5"]
     assert readme.rewrite(text, d) == ("(p95 40 ms<!--bench:a.p95-->), 512×512 "
                                        "(300<!--bench:a.n-->), 2.0×<!--bench:a.r-->")  # fmt: skip
+
+
+def test_a_held_tag_names_a_figure_a_test_holds_literally_or_through_an_f_string(tmp_path):
+    t = tmp_path / "tests"
+    t.mkdir()
+    src = 'held("arrival (m)", e, "<", 0.1)\nheld(\n    f"L path ({how}): error", e, "<", 0.02)\n'
+    (t / "test_x.py").write_text(src)
+    ok = ("1 cm<!--held:tests/test_x.py::arrival (m)--> "
+          "0.4 cm<!--held:tests/test_x.py::L path (exact odometry): error-->")  # fmt: skip
+    assert readme.unheld(ok, tmp_path) == []
+    bad = ("1 cm<!--held:tests/test_x.py::arrival-->, 2 cm<!--held:tests/test_x.py::L path: "
+           "error-->, 3 cm<!--held:tests/test_y.py::arrival (m)-->")  # fmt: skip
+    got = readme.unheld(bad, tmp_path)
+    assert len(got) == 3 and "does not exist" in got[2], got

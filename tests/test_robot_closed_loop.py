@@ -117,7 +117,7 @@ def _errors(rig):
 @pytest.mark.parametrize(
     "odo", [pytest.param(NO_DRIFT, marks=pytest.mark.slow), DRIFT], ids=["no_drift", "drift"]
 )
-def test_follows_an_l_shaped_path_to_the_goal(tmp_path, odo):
+def test_follows_an_l_shaped_path_to_the_goal(tmp_path, odo, held):
     rig = Rig(tmp_path, odo)
     try:
         rig.connect()
@@ -128,8 +128,9 @@ def test_follows_an_l_shaped_path_to_the_goal(tmp_path, odo):
         pos_err, head_err, true = _errors(rig)
         print(f"\n{odo is DRIFT and 'drift' or 'no drift'}: final error {pos_err * 100:.1f} cm, "
               f"{math.degrees(head_err):.1f} deg, true {true}")  # fmt: skip
-        # The README's 0.4 cm (exact odometry) and 0.8 cm (5 % drift), with room for noise.
-        assert pos_err < 0.02
+        # The README's 0.6 cm (exact odometry) and 0.8 cm (5 % drift), with room for noise.
+        how = "5 % drift" if odo is DRIFT else "exact odometry"
+        held(f"L path ({how}): final error from the goal", pos_err, "<", 0.02, "m")
         assert head_err < math.radians(4)
         assert rig.emu.collisions == 0
         # Limits held: speeds and per-update changes of what was commanded.

@@ -45,35 +45,37 @@ def _report(name: str, r: dict[str, np.ndarray]) -> None:
     )
 
 
-def _hold_readme_accuracy(r: dict[str, np.ndarray]) -> None:
-    """The README's figures (position median 0.13-0.18 cm, max 0.6 cm; heading median
-    0.3-0.4 deg, max 2.3 deg) with a margin for other seeds, not an order of magnitude."""
-    assert np.median(r["pos"]) <= 0.005 and r["pos"].max() <= 0.02
-    assert np.median(r["head"]) <= 1.0 and r["head"].max() <= 3.0
+def _hold_readme_accuracy(r: dict[str, np.ndarray], held, when: str) -> None:  # noqa: ANN001
+    """The README's figures (position median 0.12-0.15 cm, max 0.8 cm; heading median
+    0.35-0.41 deg, max 2.2 deg) with a margin for other seeds, not an order of magnitude."""
+    held(f"robot pose ({when}): position error median", np.median(r["pos"]), "<=", 0.005, "m")
+    held(f"robot pose ({when}): position error max", r["pos"].max(), "<=", 0.02, "m")
+    held(f"robot pose ({when}): heading error median", np.median(r["head"]), "<=", 1.0, "deg")
+    held(f"robot pose ({when}): heading error max", r["head"].max(), "<=", 3.0, "deg")
 
 
-def test_pose_by_day_with_lighting_drift_within_5cm_and_5deg():
+def test_pose_by_day_with_lighting_drift_within_5cm_and_5deg(held):
     r = _sweep(DAY_FRAMES, seed=11, night=False, light=(0.0, 0.0))
     _report("day", r)
     assert r["seen"] == 1.0
-    _hold_readme_accuracy(r)
+    _hold_readme_accuracy(r, held, "by day")
     assert np.median(r["blob"]) <= 0.05  # the paper's way (background subtraction) agrees
 
 
-def test_pose_at_night_with_the_light_ring():
+def test_pose_at_night_with_the_light_ring(held):
     r = _sweep(NIGHT_LIT_FRAMES, seed=12, night=True, light=(0.3, 1.0))
     _report("night, light ring on", r)
     assert r["seen"] >= 0.95
-    _hold_readme_accuracy(r)
+    _hold_readme_accuracy(r, held, "night, lit")
 
 
-def test_pose_at_night_without_the_light_is_seen_and_right():
+def test_pose_at_night_without_the_light_is_seen_and_right(held):
     r = _sweep(NIGHT_DARK_FRAMES, seed=13, night=True, light=(0.0, 0.0))
     _report("night, light off", r)
     # Contrast enhancement alone must find the marker: a sweep that saw nothing would hold
     # nothing, so the rate is part of the claim.
     assert r["seen"] >= 0.9
-    _hold_readme_accuracy(r)
+    _hold_readme_accuracy(r, held, "night, unlit")
 
 
 def test_tracking_a_moving_robot_uses_the_window_and_stays_accurate():
