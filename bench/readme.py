@@ -123,17 +123,9 @@ SPEC: dict[str, str] = {
 # added to it; a figure the README starts to state is tagged instead.
 TESTED: dict[str, str] = {
     # the firmware's sizes (avr-size, printed by `make firmware`)
-    "8 118 B": "tests/test_firmware_build.py",
-    "495 B": "tests/test_firmware_build.py",
-    "4 084 B": "tests/test_firmware_build.py",
-    "237 B": "tests/test_firmware_build.py",
     "74 B": "tests/test_firmware_build.py",
     "12 B": "tests/test_firmware_build.py",
     "0.44 m": "tests/test_room_gateway.py",
-    # firmware timing in simavr
-    "110–130 µs": "tests/test_firmware_sim.py",
-    "1.4–1.8 ms": "tests/test_firmware_sim.py",
-    "1 µs": "tests/test_firmware_sim.py",
     # bed sensing on PMD and on the 48 h of generated nights
     "2–10 %": "tests/test_pose_accuracy.py",
     "1.2 s": "tests/test_pose_events.py; tests/test_room_gateway.py",

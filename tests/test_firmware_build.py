@@ -104,13 +104,13 @@ OVER_BUDGET: dict[str, str] = {}
         for t in TARGETS
     ],
 )
-def test_size_within_budget(build, target):
+def test_size_within_budget(build, target, held):
     elf = FW / "build" / f"{target}.elf"
     assert elf.exists(), build.stderr[-2000:]
     flash, ram = _sizes(elf)
     max_flash, max_ram = BUDGETS[target]
-    assert flash <= max_flash, f"{target}: {flash} bytes of flash, budget {max_flash}"
-    assert ram <= max_ram, f"{target}: {ram} bytes of static RAM, budget {max_ram}"
+    held(f"{target}: flash", flash, "<=", max_flash, "B")
+    held(f"{target}: static RAM", ram, "<=", max_ram, "B")
 
 
 def test_build_prints_sizes_and_names_an_exceeded_budget(build):

@@ -242,7 +242,7 @@ def test_reboot_is_a_watchdog_reset_and_the_board_comes_back(nightstand):
 
 
 # ---- measurements: command handling time, servo jitter under UART load ----------------------
-def test_command_frame_cycles_and_servo_jitter_while_uart_busy(nightstand, record_property):
+def test_command_frame_cycles_and_servo_jitter_while_uart_busy(nightstand, record_property, held):
     b, h = nightstand, nightstand.h
     b.command("DOOR_CMD", {"action": M.DOOR_ACTION_OPEN})
     b.pump(0.2)
@@ -273,11 +273,16 @@ def test_command_frame_cycles_and_servo_jitter_while_uart_busy(nightstand, recor
     # the simulated AVR's, paced at line rate by the bridge, so they hardly depend on the host.
     first = sorted(f["first_tx_cycles"] for f in ft["frames"])
     assert len(cycles) >= 80
-    assert first[len(first) // 2] <= 2100 * 1.2, first  # answer starts ~2 100 cycles after
-    assert first[-1] <= 2500 * 1.3, first
-    assert median <= 29000 * 1.15, cycles  # ACK: median 23 000 (TRAY_SELECT) - 29 000 (PING)
-    assert worst <= 52000 * 1.15, cycles  # ... a periodic report already going out ahead of it
-    assert jitter <= 1.0 + 0.25, s["servo_jitter_uart_busy_us"]  # <= 1 us (1/16 us resolution)
+    # the answer starts ~2 100 cycles after the frame (16 MHz: ~130 us)
+    held("firmware: frame -> first byte of the answer, median", first[len(first) // 2], "<=",
+         2100 * 1.2, "cycles")  # fmt: skip
+    held("firmware: frame -> first byte of the answer, worst", first[-1], "<=", 2500 * 1.3,
+         "cycles")  # fmt: skip
+    # ACK: median 23 000 (TRAY_SELECT) - 29 000 (PING); worst with a periodic report ahead of it
+    held("firmware: frame -> its ACK, median", median, "<=", 29000 * 1.15, "cycles")
+    held("firmware: frame -> its ACK, worst", worst, "<=", 52000 * 1.15, "cycles")
+    # <= 1 us (the timer's resolution is 1/16 us)
+    held("firmware: servo jitter while the UART is busy", jitter, "<=", 1.0 + 0.25, "us")
 
 
 # ---- bedsense ---------------------------------------------------------------------------------
