@@ -46,18 +46,29 @@ FIGURE = re.compile(
 )
 CODE = re.compile(r"```.*?```|`[^`\n]*`|<!--.*?-->", re.S)
 
-# Facts of the design or its data, not measurements: a value as written, and why it is one.
+# Facts of the design or its data, not measurements: a value as written, and why it is one.  A
+# value that is also a measurement somewhere is given with the words around it ("every 0.5 s"):
+# an entry covers a figure where the README has the entry's words around it.
 SPEC: dict[str, str] = {
     # protocol and links
     "200 ms": "the board link's last retransmission delay (25, 50, 100, 200 ms)",
     "500 ms": "the robot's radio-silence rule, as the room loop's bench prints it",
     "100 ms": "the Pioneer's SIP period (P2OS)",
-    "2 s": "the Pioneer's watchdog, the bootloader's wait, a RestartSec, reconnect_max_s",
+    "up to 2 s first": "the bootloader's wait",
+    "the 2 s watchdog": "the Pioneer's watchdog",
+    "its 2 s watchdog": "the Pioneer's watchdog",
+    "within 2 s, never": "the live view's command deadline",
+    "at most every 2 s": "the live view's roadmap period (ROADMAP_EVERY_S)",
     "2.5 s": "a radio command's default deadline",
     "8 ms": "the emulated radio channel's mean latency (configured)",
     "3 s": "command_max_age_s's default; the test's radio cut",
     # safety rules and mission settings
-    "0.5 s": "the radio-silence rule; the speed ramp's look-ahead; HEARTBEAT's period",
+    "more than 0.5 s": "the radio-silence rule",
+    "silence > 0.5 s": "the radio-silence rule",
+    "(0.5 s, plus": "the radio-silence rule",
+    "the 0.5 s silence rule": "the radio-silence rule",
+    "every 0.5 s": "HEARTBEAT's period",
+    "will be 0.5 s later": "the speed limit's look-ahead",
     "1 s": "the pose fix's age limit; a stale person; a recording chunk; [record] interval",
     "0.3 m/s": "the speed limit near the person, and the room's speed per path",
     "0.5 m/s": "the robot's own speed limit away from the person (config default)",
@@ -73,7 +84,8 @@ SPEC: dict[str, str] = {
     "6 s": "the sit-up onset's cancel time",
     "20 s": "the enrolment's length",
     "600 s": "NIGHTSTAND_SOAK_S's default",
-    "1 px": "the saved camera's reproduction check, and the calibration's bound",
+    "under 1 px rms": "what a good calibration's floor fit is",
+    "to 1 px:": "the saved camera's reproduction check",
     "5 %": "the configured focal length's tolerance; the drift a test injects",
     "4°": "the tilt above which the focal length is checked",
     "10°": "the emulated camera's tilt",
@@ -125,7 +137,6 @@ TESTED: dict[str, str] = {
     # the firmware's sizes (avr-size, printed by `make firmware`)
     "74 B": "tests/test_firmware_build.py",
     "12 B": "tests/test_firmware_build.py",
-    "0.44 m": "tests/test_room_gateway.py",
     # bed sensing on PMD and on the 48 h of generated nights
     "2–10 %": "tests/test_pose_accuracy.py",
     "1.2 s": "tests/test_pose_events.py; tests/test_room_gateway.py",
@@ -144,6 +155,10 @@ TESTED: dict[str, str] = {
     "0.7 s": "tests/test_robot_mpy_gateway.py",
     "6 cm": "tests/mpy/check_robot_loop.py",
     # the gateways as processes
+    "a new path 0.5 s later": "tests/test_room_gateway.py",
+    "0.44 m": "tests/test_room_gateway.py",
+    "(1 px in our runs)": "tests/test_web.py",
+    "within about 2 s of its start": "tests/test_mqtt.py",
     "25 s": "tests/test_room_gateway.py",
     "0.02 s": "tests/test_room_gateway.py",
     "8 px": "tests/test_web.py",
@@ -173,25 +188,57 @@ TESTED: dict[str, str] = {
 }
 
 
-def stated(text: str) -> list[tuple[int, str]]:
-    """Every number with a unit the README states and does not tag: (line, figure as written,
-    spaces normalised).  Code (fenced, inline) and comments are not statements."""
+def _clean(text: str) -> str:
+    """The text with code (fenced, inline) and comments blanked, line for line; a tag keeps its
+    opening `<!--bench:` / `<!--held:` (so that the figure before it is seen as tagged)."""
 
     def blank(m: re.Match) -> str:
-        keep = m.group(0).startswith("<!--") and ("bench:" in m.group(0) or "held:" in m.group(0))
-        return m.group(0) if keep else re.sub(r"[^\n]", " ", m.group(0))
+        c = m.group(0)
+        keep = next((k for k in ("<!--bench:", "<!--held:") if c.startswith(k)), "")
+        return keep + re.sub(r"[^\n]", " ", c[len(keep) :])
 
-    clean = CODE.sub(blank, text)
-    return [(text.count("\n", 0, m.start()) + 1, re.sub(r"\s+", " ", m["fig"]))
-            for m in FIGURE.finditer(clean)]  # fmt: skip
+    return CODE.sub(blank, text)
+
+
+def stated(text: str) -> list[tuple[int, int, int, str]]:
+    """Every number with a unit the README states and does not tag: (line, start, end, the
+    figure as written with its spaces normalised)."""
+    return [(text.count("\n", 0, m.start()) + 1, m.start(), m.end(), re.sub(r"\s+", " ", m["fig"]))
+            for m in FIGURE.finditer(_clean(text))]  # fmt: skip
+
+
+def _spans(text: str, entries: dict[str, str]) -> list[tuple[int, int]]:
+    """Where each entry's words stand in the text (any whitespace between them)."""
+    out = []
+    for key in entries:
+        rx = r"\s+".join(re.escape(w) for w in key.split())
+        out += [m.span() for m in re.finditer(rx, text)]
+    return out
+
+
+def listed(text: str, entries: dict[str, str]) -> list[tuple[int, int, int, str]]:
+    """The stated figures an entry of SPEC or TESTED covers."""
+    spans = _spans(_clean(text), entries)
+    return [f for f in stated(text) if any(a <= f[1] and f[2] <= b for a, b in spans)]
+
+
+def idle(text: str, entries: dict[str, str]) -> list[str]:
+    """The entries that cover no figure the README states (a list must not outlive its use)."""
+    clean, figs = _clean(text), stated(text)
+
+    def covers(key: str) -> bool:
+        return any(a <= f[1] and f[2] <= b for a, b in _spans(clean, {key: ""}) for f in figs)
+
+    return [key for key in entries if not covers(key)]
 
 
 def untagged(text: str) -> list[str]:
     """Every number with a unit that is neither tagged, held by a test, a fact on SPEC, nor
     on TESTED (measured by a test, not yet held)."""
+    ok = set(listed(text, SPEC)) | set(listed(text, TESTED))
     return [f"README.md:{line}: {fig!r} is neither tagged to bench/results.json, held by a test, "
             "nor a design fact on bench/readme.py's SPEC"
-            for line, fig in stated(text) if fig not in SPEC and fig not in TESTED]  # fmt: skip
+            for line, a, b, fig in stated(text) if (line, a, b, fig) not in ok]  # fmt: skip
 
 
 HELD_CALL = re.compile(r'held\(\s*(?P<f>f?)"(?P<name>(?:[^"\\]|\\.)*)"')

@@ -37,9 +37,9 @@ def test_every_figure_with_a_unit_is_tagged_held_or_a_design_fact():
 
 
 def test_the_lists_name_only_what_the_readme_states_and_tests_that_exist():
-    text = " ".join(readme.README.read_text().split())
-    for fig in [*readme.SPEC, *readme.TESTED]:
-        assert fig in text, f"{fig!r} is on a list in bench/readme.py but not in the README"
+    text = readme.README.read_text()
+    assert readme.idle(text, readme.SPEC) == [], "on SPEC, covering no figure the README states"
+    assert readme.idle(text, readme.TESTED) == [], "on TESTED, covering no figure the README has"
     for fig, where in readme.TESTED.items():
         for f in where.split("; "):
             assert (results.ROOT / f.split(" ")[0]).exists(), (fig, f)
@@ -53,8 +53,11 @@ def test_the_figure_check_fails_on_a_figure_nothing_reproduces():
         (p,) = readme.untagged(bad)
         assert repr(stated) in p and "README.md:" in p
     # the same figure tagged, held, or a design fact on SPEC is not flagged
-    ok = text[:at] + "A 12.3 ms<!--bench:protocol.board_fps--> and 2 s, 0.5 s.\n" + text[at:]
+    ok = text[:at] + "A 12.3 ms<!--bench:protocol.board_fps-->, sent every 0.5 s.\n" + text[at:]
     assert readme.untagged(ok) == []
+    # ... and a design fact's value is one only in the words SPEC gives it with
+    (p,) = readme.untagged(text[:at] + "It answered 0.5 s later.\n" + text[at:])
+    assert "'0.5 s'" in p
     held = text[:at] + "3 cm<!--held:tests/test_e2e_runs.py::no such figure-->\n" + text[at:]
     assert readme.untagged(held) == []
     (p,) = readme.unheld(held)
