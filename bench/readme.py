@@ -172,15 +172,7 @@ TESTED: dict[str, str] = {
     "11 ms": "tests/test_robot_gateway.py",
     # faults, end to end
     "150–165 s": "tests/test_e2e_faults.py",
-    "1–8 cm": "tests/test_e2e_faults.py",
-    "90–98 %": "tests/test_e2e_faults.py",
-    "0.37–0.54 s": "tests/test_e2e_faults.py",
-    "0.8–1.1 s": "tests/test_e2e_faults.py",
     "0.3–0.8 s": "tests/test_e2e_faults.py",
-    "0.42–0.67 s": "tests/test_e2e_faults.py",
-    "3–92 ms": "tests/test_e2e_faults.py",
-    "1.80–1.97 s": "tests/test_e2e_faults.py",
-    "0.06–0.23 s": "tests/test_e2e_faults.py",
     "5–45 %": "tests/test_demo.py (BACKEND=avr, make soak)",
     # the care home over MQTT
     "3.8 s": "tests/test_mqtt.py",

@@ -2,9 +2,11 @@
 
 A section reports each figure it prints through `figure(key, value, unit, baselines)`: the key is
 `section.name`, the baselines are the same-run measurements it is to be read against (a ratio
-means little without them on a shared, noisy machine).  At the end of a run `save()` merges the
+means little without them on a shared, noisy machine).  After each section `save()` merges the
 run's figures into `bench/results.json` section by section (a run of one section replaces only
-that section's figures) and stamps each section with when and where it ran.
+that section's figures) and stamps each section with when and where it ran, how long it took
+and the machine's load average before and after (`started` / `finished`, called by
+`python -m bench` around each section): on a shared machine the figures are read against it.
 
 The README states a figure by writing its number followed by the figure's tag,
 `165 000 frames/s<!--bench:protocol.board_decode_fps-->`: `python -m bench.readme` rewrites every

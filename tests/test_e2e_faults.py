@@ -62,7 +62,7 @@ def door(night: Night, what: str) -> None:
     time.sleep(1.2)  # the hand taken away again before the next touch
 
 
-def base_stop(night: Night, t0: float, bound_s: float, what: str,
+def base_stop(night: Night, held, t0: float, bound_s: float, what: str,
               slack_s: float = 0.0) -> tuple[float, float]:  # fmt: skip
     """The base told to stop within `bound_s` of t0 (truth: its setpoint), and at standstill by
     its true wheels within the braking that follows."""
@@ -70,8 +70,8 @@ def base_stop(night: Night, t0: float, bound_s: float, what: str,
     told, still = night.stop_times(t0, bound_s + 3.0)
     print(f"{what} at {v0:.2f} m/s: the base told to stop after {told * 1000:.0f} ms (bound "
           f"{bound_s * 1000:.0f} ms), at standstill after {still:.2f} s (truth)")  # fmt: skip
-    assert told <= bound_s + slack_s, f"{what}: told to stop after {told:.3f} s"
-    assert still <= told + v0 / DECEL + 0.5, f"{what}: standstill after {still:.2f} s"
+    held(f"e2e {what}: the base told to stop", told, "<=", bound_s + slack_s, "s")
+    held(f"e2e {what}: the base at standstill", still, "<=", told + v0 / DECEL + 0.5, "s")
     return told, still
 
 
@@ -101,7 +101,7 @@ def replay_old(night: Night, frames: list[dict], what: str) -> None:
         assert dist((x0["x"], x0["y"]), (x1["x"], x1["y"])) < 0.01, "moved for a replayed frame"
 
 
-def lockout(night: Night, what: str, both: bool = False) -> float:
+def lockout(night: Night, held, what: str, both: bool = False) -> float:
     """After a restart: from the new process's start to the first frame the other side took
     from it (the radio session's handshake: issue 10's goal is 1 s).  With `both` restarted,
     from the later of the two starts: neither can hear the other before both are up."""
@@ -118,15 +118,15 @@ def lockout(night: Night, what: str, both: bool = False) -> float:
     assert heard, f"nothing heard from the restarted {side} gateway"
     print(f"the {side} gateway restarted: its first frame taken {heard[0] - started:.2f} s after "
           "it started (the handshake; goal 1 s)")  # fmt: skip
-    assert heard[0] - started <= LOCKOUT_S
+    held(f"e2e {side} restarted: its first frame taken", heard[0] - started, "<=", LOCKOUT_S, "s")
     return heard[0] - started
 
 
-def arrived(night: Night, goal: tuple[float, float], what: str) -> float:
+def arrived(night: Night, held, goal: tuple[float, float], what: str) -> float:
     r = night.truth()["robot"]
     err = dist((r["x"], r["y"]), goal)
     print(f"{what}: {err * 100:.1f} cm from the goal (truth)")
-    assert err < ARRIVED_M, f"{what}: {err:.3f} m from {goal}"
+    held(f"e2e arrival {what}: from the goal (truth)", err, "<", ARRIVED_M, "m")
     return err
 
 
@@ -166,7 +166,7 @@ def rests_until_the_rooms_path(night: Night, since: float, what: str) -> None:
 
 
 @pytest.mark.timeout(330)  # the module's installation comes first (about 30 s)
-def test_a_rough_night_succeeds_with_nothing_false(night: Night) -> None:
+def test_a_rough_night_succeeds_with_nothing_false(night: Night, held) -> None:
     sc = night.truth()
     base = (0.5, 0.5)
     assert dist((sc["robot"]["x"], sc["robot"]["y"]), base) < 0.05
@@ -204,7 +204,7 @@ def test_a_rough_night_succeeds_with_nothing_false(night: Night) -> None:
     night.wait_mission("TO_BEDSIDE", 20)
     night.wait_mission("AT_BEDSIDE", TRIP_S)
     goal = [e for e in night.all_events("room", "plan") if e["target"].startswith("bedside")][-1]
-    arrived(night, tuple(goal["goal"]), "at the bedside")
+    arrived(night, held, tuple(goal["goal"]), "at the bedside")
 
     # At the bedside: the trip's traffic replayed, and forged, at both gateways.
     time.sleep(1.0)  # the last of the arrival's braking
@@ -227,7 +227,8 @@ def test_a_rough_night_succeeds_with_nothing_false(night: Night) -> None:
         )
         # Some are lost to the corrupted serial link on the way in (the XBee checksum): not all
         # reach the gateway, but those that do are refused, and what is refused is counted.
-        assert d["replayed"] >= 0.8 * sent[side], (side, d, sent)
+        held(f"e2e rough night: share of the replayed frames counted at the {side} gateway",
+             d["replayed"] / sent[side], ">=", 0.8)  # fmt: skip
         assert d["forged"] >= max(1, forged[side] // 2), (side, d, forged)
     assert len(accepted_paths(night)) == paths_before, "a replayed path was taken"
     assert night.mission() == "AT_BEDSIDE"
@@ -239,7 +240,7 @@ def test_a_rough_night_succeeds_with_nothing_false(night: Night) -> None:
     still_between(night, t_wait, t_close, "at the bedside")
     night.wait_mission("TO_BASE", 10)
     night.wait_mission("AT_BASE", TRIP_S)
-    arrived(night, base, "home")
+    arrived(night, held, base, "home")
     tr = night.truth()
     assert tr["collisions"] == 0
 
@@ -262,7 +263,7 @@ def test_a_rough_night_succeeds_with_nothing_false(night: Night) -> None:
 
 
 @pytest.mark.timeout(300)
-def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: Night) -> None:
+def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: Night, held) -> None:
     base = (0.5, 0.5)
     night.sit_up()
     night.post("/radio", {"capture": True})
@@ -272,7 +273,7 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     night.drive_until(0.25, 20)
     t0 = time.monotonic()
     night.post("/radio", {"cut_s": CUT_S})
-    base_stop(night, t0, SILENCE_STOP_S, "radio cut", SLACK_S)
+    base_stop(night, held, t0, SILENCE_STOP_S, "radio cut", SLACK_S)
     t_on = night.wait(lambda: night.speed() > 0.1, CUT_S + 10, "the trip resumed")
     assert t_on - t0 >= CUT_S - 0.1, "moving again while the radio was still cut"
     print(f"the trip resumed {t_on - t0 - CUT_S:.2f} s after the radio came back")
@@ -283,14 +284,14 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     time.sleep(1.0)
     t0 = time.monotonic()
     night.signal("room", signal.SIGKILL)
-    base_stop(night, t0, SILENCE_STOP_S, "room gateway killed", SLACK_S)
+    base_stop(night, held, t0, SILENCE_STOP_S, "room gateway killed", SLACK_S)
     old = night.captured()
     t_dead = time.time()
     night.start_gateway("room")
     night.wait_healthy("room")
     night.wait(lambda: night.events("room", "started"), 10, "the room's start in its log")
     replay_old(night, old, "room restarted")
-    lockout(night, "room")
+    lockout(night, held, "room")
     # The restarted room re-plans from where its camera sees the robot; until its first path
     # the base stands.
     night.wait_mission("AT_BEDSIDE", TRIP_S)
@@ -299,7 +300,7 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     assert first, "no new path after the room's restart"
     still_between(night, t_dead + 1.0, at(first[0]), "between the room's kill and its new plan")
     goal = [e for e in night.all_events("room", "plan") if e["target"].startswith("bedside")][-1]
-    arrived(night, tuple(goal["goal"]), "at the bedside after the room's restart")
+    arrived(night, held, tuple(goal["goal"]), "at the bedside after the room's restart")
 
     door(night, "DOOR_OPENED")
     door(night, "DOOR_CLOSED")
@@ -311,7 +312,7 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     time.sleep(1.0)
     t0 = time.monotonic()
     night.signal("robot", signal.SIGTERM)
-    base_stop(night, t0, SIGTERM_STOP_S, "robot gateway SIGTERM")
+    base_stop(night, held, t0, SIGTERM_STOP_S, "robot gateway SIGTERM")
     assert night.wait_exit("robot") == 0
     assert night.events("robot", "base_stopped")
     old = night.captured()
@@ -319,7 +320,7 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     night.start_gateway("robot")
     night.wait_healthy("robot")
     replay_old(night, old, "robot restarted")
-    lockout(night, "robot")
+    lockout(night, held, "robot")
     rests_until_the_rooms_path(night, t_up, "the robot gateway restarted after SIGTERM")
 
     # ... and SIGKILL mid-drive, of both gateways at once: nothing of either runs; the base's
@@ -338,7 +339,8 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
         f"robot gateway SIGKILL: the base's watchdog stopped it after {t_dog - t0:.2f} s "
         f"(its {WATCHDOG_S:g} s and the last keep-alive), standstill after {t_still - t0:.2f} s"
     )
-    assert t_dog - t0 <= WATCHDOG_S + 0.3 + 0.5
+    held("e2e both gateways SIGKILLed: the base's watchdog stops it", t_dog - t0, "<=",
+         WATCHDOG_S + 0.3 + 0.5, "s")  # fmt: skip
     old = night.captured()
     t_up = time.time()
     night.start_gateway("room")
@@ -348,10 +350,10 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     night.wait(lambda: night.events("room", "started"), 10, "the room's start in its log")
     replay_old(night, old, "both restarted")
     rests_until_the_rooms_path(night, t_up, "both gateways restarted after SIGKILL")
-    lockout(night, "robot", both=True)
-    lockout(night, "room", both=True)
+    lockout(night, held, "robot", both=True)
+    lockout(night, held, "room", both=True)
     night.wait_mission("AT_BASE", TRIP_S)
-    arrived(night, base, "home after the robot's restarts")
+    arrived(night, held, base, "home after the robot's restarts")
     assert night.truth()["collisions"] == 0
     paths_were_the_rooms(night)
     print(f"mission {night.missions()}")

@@ -45,7 +45,7 @@ def _report(name: str, r: dict[str, np.ndarray]) -> None:
     )
 
 
-def _hold_readme_accuracy(r: dict[str, np.ndarray], held, when: str) -> None:  # noqa: ANN001
+def _hold_readme_accuracy(r: dict[str, np.ndarray], held, when: str) -> None:
     """The README's figures (position median 0.12-0.15 cm, max 0.8 cm; heading median
     0.35-0.41 deg, max 2.2 deg) with a margin for other seeds, not an order of magnitude."""
     held(f"robot pose ({when}): position error median", np.median(r["pos"]), "<=", 0.005, "m")
