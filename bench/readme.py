@@ -167,8 +167,6 @@ TESTED: dict[str, str] = {
     "45–60 s": "tests/test_record.py; tests/test_foxglove.py",
     "65 s": "tests/test_robot_gateway.py",
     "0.17 m/s": "tests/test_robot_gateway.py",
-    "0.04–0.21 s": "tests/test_robot_gateway.py",
-    "0.22–0.42 s": "tests/test_robot_gateway.py",
     "11 ms": "tests/test_robot_gateway.py",
     # faults, end to end
     "150–165 s": "tests/test_e2e_faults.py",

@@ -297,7 +297,7 @@ def test_radio_cut_stops_the_base_and_the_trip_resumes(rig, held):
     assert math.hypot(room.truth()[0] - GOAL[0], room.truth()[1] - GOAL[1]) < 0.10
 
 
-def test_stop_command_stops_the_base(rig):
+def test_stop_command_stops_the_base(rig, held):
     home, robot, room = rig
     pid = drive_until_moving(room)
     room.ep.command("STOP", {"reason": M.STOP_REASON_OPERATOR}, time.monotonic())
@@ -312,6 +312,9 @@ def test_stop_command_stops_the_base(rig):
     at = int(h) * 3600 + int(m) * 60 + float(sec) - (wall0 % 86400)
     print(f"STOP: the gateway decided {at:.3f} s and the base was told to stop {told:.3f} s "
           "after the room sent the command")  # fmt: skip
+    # a STOP is the room's one way to halt the base at once: well inside a second, under load
+    held("robot gateway: STOP sent -> the gateway decides", at, "<=", 1.0, "s")
+    held("robot gateway: STOP sent -> base told to stop, STOPPED reported", told, "<=", 1.0, "s")
     room.run_until(lambda: true_speed(room) < 0.01, 3, "standstill")
     # no GO without a new path: the robot stays
     x0 = room.truth()
