@@ -375,6 +375,23 @@ def traced_build_mb(free: np.ndarray) -> float:
         tracemalloc.stop()
 
 
+def spans(maps: dict) -> None:
+    """The lowest and highest of each query figure over Moving AI's 8room_001..004 (one row of
+    the README's table), and the median CPU time of a query over every map."""
+    rest = [r for n, r in maps.items() if n.startswith("8room_") and n != "8room_000"]
+    ab = {"astar_median_ms_min": min(r["astar_median_ms"] for r in rest)}
+    for k, unit in (("median_ratio", "x"), ("p95_ratio", "x"), ("median_plan_cpu_ms", "ms"),
+                    ("p95_plan_cpu_ms", "ms"), ("astar_median_ms", "ms")):  # fmt: skip
+        vals = [r[k] for r in rest]
+        for stat, v in (("min", min(vals)), ("max", max(vals))):
+            bench_results.figure(f"planning.query_8room_001_004_{k}_{stat}", v, unit, ab,
+                                 "Moving AI 8room_001..004")  # fmt: skip
+    cpu = [r["median_plan_cpu_ms"] for r in maps.values()]
+    ab = {"astar_median_ms_min": min(r["astar_median_ms"] for r in maps.values())}
+    bench_results.figure("planning.query_cpu_ms_min", min(cpu), "ms", ab, "over every map")
+    bench_results.figure("planning.query_cpu_ms_max", max(cpu), "ms", ab, "over every map")
+
+
 def main() -> int:
     print("# planning: each figure next to its baseline from this run; last column = ratio")
     results: dict = {}
@@ -391,6 +408,7 @@ def main() -> int:
         free = roomgen.free_of(chars)
         bench_queries(f"{room}room (ours) 512x512", free, roomgen.scenario(free, 300, room),
                       results, 10)  # fmt: skip
+    spans(results["maps"])
     bench_big(results)
     bench_results.figure("planning.peak_rss_mb", bench_cli.peak_rss_mb(), "MB",
                          label="the bench process's peak memory")  # fmt: skip

@@ -1,9 +1,22 @@
-"""`python -m bench.readme [--check]`: the README's tagged figures, from bench/results.json.
+"""`python -m bench.readme [--write | --check]`: the README's figures, from bench/results.json.
 
 A tagged figure is a number, an optional unit, and `<!--bench:section.name-->` right after it
-(bench/results.py).  Without `--check` every tagged number is rewritten from the file, in the
-precision it is written with; with `--check` nothing is written and every difference is listed
-(exit 1).  Thousands are grouped with a space, as the README writes them.
+(bench/results.py).  With `--write` (the default) every tagged number is rewritten from the
+file, in the precision it is written with; with `--check` nothing is written and every
+difference is listed (exit 1).  Thousands are grouped with a space, as the README writes them.
+
+A figure a test measures and holds instead is tagged `<!--held:tests/test_x.py::name-->`: the
+test file must hold a figure of that name with the `held` fixture (tests/conftest.py).
+
+Every other number with a unit of measurement (ms, µs, s, %, ×, B, KB, MB, m, m/s, cm, px, °) the
+README states must be a fact of the design, not a measurement (on SPEC below, each with why it
+is one), or a figure a test measures but does not yet hold by name (on TESTED, with the test:
+the list of what is left to do).  Any other is listed by `untagged()` (and `--check`): a figure
+nothing reproduces.  Hertz, hours, units written out and unitless ratios are not looked for.
+
+After `make bench`: `python -m bench.readme --write` rewrites the tagged figures and lists what
+a rewrite cannot mend (exit 1): a tag the file does not have, a held tag no test holds, an
+untagged figure.
 """
 
 from __future__ import annotations
@@ -15,10 +28,236 @@ from pathlib import Path
 from bench import results
 
 README = results.ROOT / "README.md"
+# The number starts a word (not "95" of "p95 184 ms"); a unit has no digits or brackets (not
+# " (40" of "640×480 (40").
 TAG = re.compile(
-    r"(?P<num>-?\d{1,3}(?:[  ]\d{3})+(?:\.\d+)?|-?\d+(?:\.\d+)?)"
-    r"(?P<unit>[^\S\n]?[^\s<\d][^\s<]*)?<!--bench:(?P<key>[\w.]+)-->"
+    r"(?<![\w.])(?P<num>-?\d{1,3}(?:[  ]\d{3})+(?:\.\d+)?|-?\d+(?:\.\d+)?)"
+    r"(?P<unit>[^\S\n]?[^\s<\d()\[\],;|][^\s<\d()\[\],;|]*)?<!--bench:(?P<key>[\w.]+)-->"
 )
+
+
+HELD = re.compile(r"<!--held:(?P<file>[\w/.-]+)::(?P<name>[^>]+?)-->")
+_NUM = r"\d+(?:[  ]\d{3})*(?:\.\d+)?"
+UNIT = r"(?:ms|µs|us|s|frames/s|windows/s|kB/s|×|%|KB|kB|MB|B|m/s|cm|m|px|°)"
+# A number (or range) with a unit, not inside a word or another number, and not tagged.
+FIGURE = re.compile(
+    rf"(?<![\w.,/=])(?P<fig>{_NUM}(?:\s?[–-]\s?{_NUM})?[^\S\n]?{UNIT})(?![\w/])"
+    r"(?!<!--(?:bench|held):)"
+)
+CODE = re.compile(r"```.*?```|`[^`\n]*`|<!--.*?-->", re.S)
+
+# Facts of the design or its data, not measurements: a value as written, and why it is one.  A
+# value that is also a measurement somewhere is given with the words around it ("every 0.5 s"):
+# an entry covers a figure where the README has the entry's words around it.
+SPEC: dict[str, str] = {
+    # protocol and links
+    "200 ms": "the board link's last retransmission delay (25, 50, 100, 200 ms)",
+    "500 ms": "the robot's radio-silence rule, as the room loop's bench prints it",
+    "100 ms": "the Pioneer's SIP period (P2OS)",
+    "up to 2 s first": "the bootloader's wait",
+    "the 2 s watchdog": "the Pioneer's watchdog",
+    "its 2 s watchdog": "the Pioneer's watchdog",
+    "within 2 s, never": "the live view's command deadline",
+    "at most every 2 s": "the live view's roadmap period (ROADMAP_EVERY_S)",
+    "2.5 s": "a radio command's default deadline",
+    "8 ms": "the emulated radio channel's mean latency (configured)",
+    "3 s": "command_max_age_s's default; the test's radio cut",
+    # safety rules and mission settings
+    "more than 0.5 s": "the radio-silence rule",
+    "silence > 0.5 s": "the radio-silence rule",
+    "(0.5 s, plus": "the radio-silence rule",
+    "the 0.5 s silence rule": "the radio-silence rule",
+    "every 0.5 s": "HEARTBEAT's period",
+    "will be 0.5 s later": "the speed limit's look-ahead",
+    "1 s": "the pose fix's age limit; a stale person; a recording chunk; [record] interval",
+    "0.3 m/s": "the speed limit near the person, and the room's speed per path",
+    "0.5 m/s": "the robot's own speed limit away from the person (config default)",
+    "0.2 s": "the robot's pose report period; MQTT's minimum state interval; a test's bound",
+    "5 s": "settle times and outages the tests and rules are made of",
+    "30 s": "the maintained background's learning time (UpkeepConfig.absorb_s)",
+    "90 s": "the maintained background's motion memory; the demo's length",
+    "5 cm": "the planner's margin around the robot",
+    "15 %": "PathKeeper's shorter-path threshold",
+    "50 ms": "the room loop's stall budget and its tick",
+    "12 cm": "the IR touch's distance",
+    "0.4 s": "the IR touch's dwell",
+    "6 s": "the sit-up onset's cancel time",
+    "20 s": "the enrolment's length",
+    "600 s": "NIGHTSTAND_SOAK_S's default",
+    "under 1 px rms": "what a good calibration's floor fit is",
+    "to 1 px:": "the saved camera's reproduction check",
+    "5 %": "the configured focal length's tolerance; the drift a test injects",
+    "4°": "the tilt above which the focal length is checked",
+    "10°": "the emulated camera's tilt",
+    "30°": "PMD's raised-head threshold (the data's own labels)",
+    "0–20°": "PMD's head-of-bed angles (the data's own labels)",
+    "50–60°": "PMD's head-of-bed angles (the data's own labels)",
+    "45–65°": "the emulator's one-knee-up flexion",
+    "70–85°": "the emulator's earlier one-knee-up flexion",
+    "256 KB": "an RP2350's SRAM, the target board heap",
+    "336 KB": "the heap the demo and the tests give the MicroPython robot gateway (MPY_HEAP)",
+    "390 px": "a phone's screen width the page is laid out for",
+    "10 %": "a budget (recording's CPU); the radio loss a test injects",
+    "20 %": "the radio loss the bench injects",
+    "30 %": "the 1024x1024 random map's clutter",
+    "1 ms": "the query-time goal",
+    "3 ms": "the small-change goal",
+    "20×": "the build goal",
+    "1.0 s": "the sit-up onset's bar (median)",
+    "1.5 s": "the sit-up onset's bar (p95), and the dispatch bar",
+    "12 500 µs": "the time between two samples at 80 Hz",
+    "150 ms": "the fix delay a test injects",
+    "10 ms": "the planning tests' bound on a query's CPU time",
+    # geometry of the room, the robot and the tests' set-ups
+    "0.3 m": "the chair scenario's trigger; the keep-out margin; the bed's unlearnt band",
+    "1 m": "the slow zone around the person",
+    "0.5 m": "the speed ramp beyond the slow zone; the bench's box",
+    "0.7 m": "the nightstand's top above the floor",
+    "2.6 m": "the emulated camera's height",
+    "1.3 m": "how high above the bed the keep-out zone reaches",
+    "0.35 m": "the nightstand's radius and margin",
+    "2.1 m": "the robot gateway test's path",
+    "0.8 m": "where the robot gateway test reports the person",
+    # the firmware's budgets (firmware/avr/Makefile)
+    "8 192 B": "a budget",
+    "14 336 B": "a budget",
+    "4 096 B": "a budget",
+    "512 B": "a budget",
+    "768 B": "a budget",
+    "256 B": "a budget",
+    "15.2 KB": "StandardFirmataPlus's flash (its build)",
+    "1.27 KB": "and its RAM",
+}
+
+# Figures a test measures (and prints) but does not yet hold by name with the `held` fixture,
+# and no bench section produces: as written, and the test that measures each.  Not facts: the
+# list of what is left to move to a `held` tag or a bench section (issue 15).  Nothing may be
+# added to it; a figure the README starts to state is tagged instead.
+TESTED: dict[str, str] = {
+    # the firmware's sizes (avr-size, printed by `make firmware`)
+    "74 B": "tests/test_firmware_build.py",
+    "12 B": "tests/test_firmware_build.py",
+    # bed sensing on PMD and on the 48 h of generated nights
+    "2–10 %": "tests/test_pose_accuracy.py",
+    "1.2 s": "tests/test_pose_events.py; tests/test_room_gateway.py",
+    "3.4 s": "tests/test_pose_events.py",
+    "0.60 s": "tests/test_pose_events.py",
+    "0.90 s": "tests/test_pose_events.py",
+    # the robot's core and its MicroPython gateway
+    "282–285 KB": "tests/test_robot_mpy_gateway.py",
+    "296 KB": "tests/test_robot_mpy_gateway.py (its HEAP)",
+    "288 KB": "tests/test_robot_mpy_gateway.py",
+    "27–52 ms": "tests/test_robot_mpy_gateway.py",
+    "171 ms": "tests/test_robot_mpy_gateway.py",
+    "10–13 KB": "tests/test_robot_mpy_gateway.py",
+    "every 8 KB": "the MicroPython loop's GC_EVERY",
+    "about 2.4 s at most": "PEER_QUIET_S (2 s) plus a handshake's retries (host/radio/session.py)",
+    "40 KB more": "the heap's shortfall: 296 KB needed, 256 KB asked",
+    "10 cm": "tests/test_robot_mpy_gateway.py",
+    "0.25 m/s": "tests/test_robot_mpy_gateway.py",
+    "0.7 s": "tests/test_robot_mpy_gateway.py",
+    "6 cm": "tests/mpy/check_robot_loop.py",
+    # the gateways as processes
+    "a new path 0.5 s later": "tests/test_room_gateway.py",
+    "0.44 m": "tests/test_room_gateway.py",
+    "(1 px in our runs)": "tests/test_web.py",
+    "within about 2 s of its start": "tests/test_mqtt.py",
+    "25 s": "tests/test_room_gateway.py",
+    "0.02 s": "tests/test_room_gateway.py",
+    "8 px": "tests/test_web.py",
+    "26 s": "tests/test_web.py",
+    "80 s": "tests/test_web.py",
+    "45–60 s": "tests/test_record.py; tests/test_foxglove.py",
+    "65 s": "tests/test_robot_gateway.py",
+    "0.17 m/s": "tests/test_robot_gateway.py",
+    "11 ms": "tests/test_robot_gateway.py",
+    # faults, end to end
+    "150–165 s": "tests/test_e2e_faults.py",
+    "0.3–0.8 s": "tests/test_e2e_faults.py",
+    "5–45 %": "tests/test_demo.py (BACKEND=avr, make soak)",
+    # the care home over MQTT
+    "3.8 s": "tests/test_mqtt.py",
+    "1.6 s": "tests/test_mqtt.py",
+}
+
+
+def _clean(text: str) -> str:
+    """The text with code (fenced, inline) and comments blanked, line for line; a tag keeps its
+    opening `<!--bench:` / `<!--held:` (so that the figure before it is seen as tagged)."""
+
+    def blank(m: re.Match) -> str:
+        c = m.group(0)
+        keep = next((k for k in ("<!--bench:", "<!--held:") if c.startswith(k)), "")
+        return keep + re.sub(r"[^\n]", " ", c[len(keep) :])
+
+    return CODE.sub(blank, text)
+
+
+def stated(text: str) -> list[tuple[int, int, int, str]]:
+    """Every number with a unit the README states and does not tag: (line, start, end, the
+    figure as written with its spaces normalised)."""
+    return [(text.count("\n", 0, m.start()) + 1, m.start(), m.end(), re.sub(r"\s+", " ", m["fig"]))
+            for m in FIGURE.finditer(_clean(text))]  # fmt: skip
+
+
+def _spans(text: str, entries: dict[str, str]) -> list[tuple[int, int]]:
+    """Where each entry's words stand in the text (any whitespace between them)."""
+    out = []
+    for key in entries:
+        rx = r"\s+".join(re.escape(w) for w in key.split())
+        out += [m.span() for m in re.finditer(rx, text)]
+    return out
+
+
+def listed(text: str, entries: dict[str, str]) -> list[tuple[int, int, int, str]]:
+    """The stated figures an entry of SPEC or TESTED covers."""
+    spans = _spans(_clean(text), entries)
+    return [f for f in stated(text) if any(a <= f[1] and f[2] <= b for a, b in spans)]
+
+
+def idle(text: str, entries: dict[str, str]) -> list[str]:
+    """The entries that cover no figure the README states (a list must not outlive its use)."""
+    clean, figs = _clean(text), stated(text)
+
+    def covers(key: str) -> bool:
+        return any(a <= f[1] and f[2] <= b for a, b in _spans(clean, {key: ""}) for f in figs)
+
+    return [key for key in entries if not covers(key)]
+
+
+def untagged(text: str) -> list[str]:
+    """Every number with a unit that is neither tagged, held by a test, a fact on SPEC, nor
+    on TESTED (measured by a test, not yet held)."""
+    ok = set(listed(text, SPEC)) | set(listed(text, TESTED))
+    return [f"README.md:{line}: {fig!r} is neither tagged to bench/results.json, held by a test, "
+            "nor a design fact on bench/readme.py's SPEC"
+            for line, a, b, fig in stated(text) if (line, a, b, fig) not in ok]  # fmt: skip
+
+
+HELD_CALL = re.compile(r'held\(\s*(?P<f>f?)"(?P<name>(?:[^"\\]|\\.)*)"')
+
+
+def held_names(source: str) -> list[re.Pattern]:
+    """The names a test file holds figures by: each `held("name", ...)`, and each
+    `held(f"... {x} ...", ...)` as a pattern (what the placeholder stands for is any text)."""
+    out = []
+    for m in HELD_CALL.finditer(source):
+        parts = re.split(r"\{[^{}]*\}", m["name"]) if m["f"] else [m["name"]]
+        out.append(re.compile(".+".join(re.escape(x) for x in parts) + r"\Z"))
+    return out
+
+
+def unheld(text: str, root: Path = results.ROOT) -> list[str]:
+    """Every held tag whose test file does not hold a figure of that name."""
+    out = []
+    for m in HELD.finditer(text):
+        line = text.count("\n", 0, m.start()) + 1
+        f = root / m["file"]
+        if not f.exists():
+            out.append(f"README.md:{line}: {m['file']} does not exist")
+        elif not any(p.match(m["name"]) for p in held_names(f.read_text())):
+            out.append(f"README.md:{line}: {m['file']} holds no figure {m['name']!r}")
+    return out
 
 
 def parse_number(text: str) -> tuple[float, int]:
@@ -68,11 +307,15 @@ def rewrite(text: str, doc: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """`python -m bench.readme [--write | --check]`: rewrite (the default) or only check."""
     argv = sys.argv[1:] if argv is None else argv
+    if any(a not in ("--write", "--check") for a in argv) or len(argv) > 1:
+        print("usage: python -m bench.readme [--write | --check]", file=sys.stderr)
+        return 2
     doc = results.load()
     text = README.read_text()
     if "--check" in argv:
-        found = problems(text, doc)
+        found = problems(text, doc) + unheld(text) + untagged(text)
         for p in found:
             print(p)
         return 1 if found else 0
@@ -80,7 +323,10 @@ def main(argv: list[str] | None = None) -> int:
     if new != text:
         Path(README).write_text(new)
     print(f"README.md: {len(tags(new))} tagged figures from {results.RESULTS.name}")
-    return 0
+    left = problems(new, doc) + unheld(new) + untagged(new)  # what a rewrite cannot mend
+    for p in left:
+        print(p)
+    return 1 if left else 0
 
 
 if __name__ == "__main__":
