@@ -37,6 +37,7 @@ from host.radio.telemetry import (
     stamp_ms,
 )
 from protocol.wire import messages as M
+from protocol.wire.stats import Counters
 
 from . import follower as F
 from . import safety as S
@@ -124,6 +125,16 @@ class _Outbox:
         self.ops.append(Ack(message, status))
 
 
+class AppStats(Counters):
+    """What the robot core counted, in the one shape statistics have (protocol/wire/stats.py)."""
+
+    NAMES = ("heartbeats", "fixes", "fixes_refused", "persons", "stops", "paths",
+             "paths_refused", "dropped", "forgery_alarms", "nightstand_events")  # fmt: skip
+
+    def __init__(self):
+        Counters.__init__(self, self.NAMES)
+
+
 class RobotApp:
     def __init__(self, cfg=None):
         cfg = cfg or {}
@@ -151,9 +162,7 @@ class RobotApp:
         self.path_speed = self.max_speed
         self.mission = None  # the room's MissionState from its HEARTBEAT
         self.last_fix = None  # (local time, x, y, theta, outcome)
-        self.counters = {"heartbeats": 0, "fixes": 0, "fixes_refused": 0, "persons": 0,
-                         "stops": 0, "paths": 0, "paths_refused": 0, "dropped": 0,
-                         "forgery_alarms": 0, "nightstand_events": 0}  # fmt: skip
+        self.stats = AppStats()
         self.trip = None  # [path_id, start time, odometry length at start] while driving a path
         self.last_trip = None  # {"path_id", "distance_m", "duration_s", "avg_speed_mps"}
         self._logs = []
@@ -224,7 +233,7 @@ class RobotApp:
         self.halt_now = True
         self.velocity = (0, 0)
         self.follower.pause()
-        self.counters["stops"] += 1
+        self.stats.stops += 1
         self._log("safety_stop", why, {"state": self.sup.state_name, "path_id": self.path_id})
         reason = _STOP_REASONS.get(why)
         if reason is None:
@@ -277,10 +286,10 @@ class RobotApp:
     def radio_event(self, ev, now):
         self._now = now
         if isinstance(ev, Dropped):
-            self.counters["dropped"] += 1
+            self.stats.dropped += 1
             return
         if isinstance(ev, ForgeryAlarm):
-            self.counters["forgery_alarms"] += 1
+            self.stats.forgery_alarms += 1
             self._log("forgery_alarm", "forged frames keep coming", {"count": ev.count})
             return
         if isinstance(ev, PeerRestarted):
@@ -298,14 +307,14 @@ class RobotApp:
         f = ev.fields
         name = ev.name
         if name == "HEARTBEAT":
-            self.counters["heartbeats"] += 1
+            self.stats.heartbeats += 1
             self.clock.observe(f["t_ms"], now)
             self.mission = f["mission"]
         elif name == "POSE_FIX":
             self.clock.observe(f["t_ms"], now)  # a fix is a time stamp too
             self._fix(f, now)
         elif name == "PERSON":
-            self.counters["persons"] += 1
+            self.stats.persons += 1
             self.clock.observe(f["t_ms"], now)
             if f["flags"] & PERSON_KNOWN:
                 self.gov.set_person(f["x_mm"] / 1000.0, f["y_mm"] / 1000.0,
@@ -326,10 +335,10 @@ class RobotApp:
         outcome = self.fusion.add_fix(t, x, y, th, f["confidence"] / 255.0)
         self.last_fix = (t, x, y, th, outcome)
         if outcome in ("accepted", "initialised", "reinitialised"):
-            self.counters["fixes"] += 1
+            self.stats.fixes += 1
             self._safety(S.PoseFix(now, t))
         else:
-            self.counters["fixes_refused"] += 1
+            self.stats.fixes_refused += 1
 
     def _path_event(self, p, now):
         if isinstance(p, PathReady):
@@ -340,12 +349,12 @@ class RobotApp:
             self.path_id = p.path_id
             # the room's speed for this path, never above the configured top speed
             self.path_speed = min(p.max_speed, self.max_speed) if p.max_speed else self.max_speed
-            self.counters["paths"] += 1
+            self.stats.paths += 1
             self._log("path", "accepted", {"path_id": p.path_id, "state": "accepted",
                                            "points": len(pts)})  # fmt: skip
             self._safety(S.Go(now))
         elif isinstance(p, PathRejected):
-            self.counters["paths_refused"] += 1
+            self.stats.paths_refused += 1
             self._log("path", status_name(p.status), {"path_id": p.path_id, "state": "rejected"})
 
     def board_event(self, ev, now):
@@ -388,7 +397,7 @@ class RobotApp:
                 else:
                     out.append((E["LIFT_MOVING"], f["motion"], cause))
         for event, value, cause in out:
-            self.counters["nightstand_events"] += 1
+            self.stats.nightstand_events += 1
             for _ in range(NIGHTSTAND_COPIES):
                 self._out.send("NIGHTSTAND_EVENT", {"event": event, "value": value,
                                                     "cause": cause})  # fmt: skip

@@ -185,7 +185,7 @@ class RobotGateway:
             "stale_session": rstats.stale_session, "expired": rstats.expired,
             "future": rstats.future, "dropped": rstats.dropped,
             "lost": self.ep.link.stats.rx_lost, "tx_failed": rstats.tx_failed})  # fmt: skip
-        st.section("robot_counters", dict(self.app.counters))
+        st.section("robot_counters", self.app.stats.as_dict())
         st.section("base", {"state": self.session.state, "velocity": list(self.session.velocity),
                             "sips": self.session.stats.sips,
                             "connects": self.session.stats.connects,

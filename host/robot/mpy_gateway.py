@@ -150,7 +150,7 @@ class Gateway:
                           "stale_session": st.stale_session, "expired": st.expired,
                           "future": st.future, "dropped": st.dropped,
                           "lost": ep.link.stats.rx_lost, "tx_failed": st.tx_failed},
-                "robot_counters": dict(app.counters),
+                "robot_counters": app.stats.as_dict(),
                 "base": {"state": s.state, "velocity": list(s.velocity), "sips": s.stats.sips,
                          "connects": s.stats.connects, "opens": self.base.opens},
                 "micropython": {"heap_peak": self.peak, "passes": self.passes,
