@@ -25,6 +25,7 @@ import re
 from protocol import catalog
 from protocol.schema import SCALAR_BY_TYPE, FieldSpec, MessageSpec, link_specs
 from protocol.wire import crc, frame
+from protocol.wire.codec import snake_upper
 
 HEADER = "firmware/common/ns_proto.h"
 SOURCE = "firmware/common/ns_proto.c"
@@ -78,11 +79,6 @@ def _check_unique_macros(header: str) -> None:
 
 
 # ---- names -------------------------------------------------------------------------------------
-
-
-def upper_snake(name: str) -> str:
-    """`BoardKind` -> `BOARD_KIND` (enum names are CamelCase in the catalog)."""
-    return re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", name).upper()
 
 
 def msg_macro(spec: MessageSpec) -> str:
@@ -305,7 +301,7 @@ def leading_delimiters() -> int:
 
 
 def enum_defines(name: str, members: dict[str, int]) -> list[str]:
-    prefix = f"NS_{upper_snake(name)}_"
+    prefix = f"NS_{snake_upper(name)}_"
     return ["", f"/* {name} */"] + [define(prefix + k, str(v)) for k, v in members.items()]
 
 
@@ -386,7 +382,7 @@ def size_defines(spec: MessageSpec) -> list[str]:
 def member_comment(f: FieldSpec) -> str:
     notes = []
     if f.enum:
-        notes.append(f"{f.enum}: NS_{upper_snake(f.enum)}_*")
+        notes.append(f"{f.enum}: NS_{snake_upper(f.enum)}_*")
     if f.kind == "text":
         notes.append("UTF-8; not NUL-terminated on the wire, unpack adds a NUL")
     if f.doc:
