@@ -95,7 +95,6 @@ SPEC: dict[str, str] = {
     "45–65°": "the emulator's one-knee-up flexion",
     "70–85°": "the emulator's earlier one-knee-up flexion",
     "256 KB": "an RP2350's SRAM, the target board heap",
-    "336 KB": "the heap the demo and the tests give the MicroPython robot gateway (MPY_HEAP)",
     "390 px": "a phone's screen width the page is laid out for",
     "10 %": "a budget (recording's CPU); the radio loss a test injects",
     "20 %": "the radio loss the bench injects",
