@@ -50,6 +50,9 @@ CODE = re.compile(r"```.*?```|`[^`\n]*`|<!--.*?-->", re.S)
 # value that is also a measurement somewhere is given with the words around it ("every 0.5 s"):
 # an entry covers a figure where the README has the entry's words around it.
 SPEC: dict[str, str] = {
+    "every 8 KB": "the MicroPython loop's GC_EVERY",
+    "40 KB more": "the heap's shortfall: 296 KB needed, 256 KB asked",
+    "about 2.4 s at most": "PEER_QUIET_S (2 s) plus a handshake's retries (host/radio/session.py)",
     # protocol and links
     "200 ms": "the board link's last retransmission delay (25, 50, 100, 200 ms)",
     "500 ms": "the robot's radio-silence rule, as the room loop's bench prints it",
@@ -149,9 +152,6 @@ TESTED: dict[str, str] = {
     "27–52 ms": "tests/test_robot_mpy_gateway.py",
     "171 ms": "tests/test_robot_mpy_gateway.py",
     "10–13 KB": "tests/test_robot_mpy_gateway.py",
-    "every 8 KB": "the MicroPython loop's GC_EVERY",
-    "about 2.4 s at most": "PEER_QUIET_S (2 s) plus a handshake's retries (host/radio/session.py)",
-    "40 KB more": "the heap's shortfall: 296 KB needed, 256 KB asked",
     "10 cm": "tests/test_robot_mpy_gateway.py",
     "0.25 m/s": "tests/test_robot_mpy_gateway.py",
     "0.7 s": "tests/test_robot_mpy_gateway.py",
