@@ -10,7 +10,14 @@ from test_pose_support import calibrated_kg, night_and_events, night_model, run_
 
 from host.pose import scoring
 from host.pose.tracker import BedTracker
+from sim_devices.bed import posture as P
+from sim_devices.bed import scenes as S
+from sim_devices.bed.anthropometry import random_person
+from sim_devices.bed.bed import Bed
+from sim_devices.bed.cells import random_cells
+from sim_devices.bed.motion import Hold, Move
 from sim_devices.bed.night import generate_night
+from sim_devices.bed.recording import record
 
 
 def score(night, events, name):
@@ -123,6 +130,52 @@ def test_sitting_up_started_on_an_eight_hour_night():
     up = scoring.match(sat, t, onset)
     for j, k in zip(s.matched, up.matched, strict=True):
         assert found[j].t <= sat[k]
+
+
+def from_side_lying(seed: int, lie: float, toward: float, kind: str):
+    """A person gets in, lies on their back, turns onto one side (`lie`: +1 right), lies still,
+    then sits up in bed or moves to the edge towards `toward`; the recording and the sit-up's
+    onset (s)."""
+    rng = np.random.default_rng([seed, 13])
+    bed, person, cells = Bed(), random_person(rng), random_cells(rng)
+    steps = [Hold(P.out_of_bed(person, bed, rng), 20.0, "out_of_bed")]
+    scene, now = S.get_in(person, bed, rng)
+    steps += [*scene, Hold(now, 30.0, "lying")]
+    side = P.lying_side(person, bed, rng, side=lie)
+    steps += [Move(now, side, 3.0, kind="turn", spike=0.15, sweep_x=0.05 * lie)]
+    steps += [Hold(side, 40.0, "lying")]
+    go = S.to_edge if kind == "edge" else S.sit_up
+    scene, up = go(person, bed, rng, side, side=toward)
+    onset = sum(round(s.duration * 10.0) / 10.0 for s in steps)
+    steps += [*scene, Hold(up, 10.0, "sitting")]
+    return record(f"side{seed}", person, bed, cells, steps, 10.0, rng), onset
+
+
+def test_the_side_from_lying_on_either_side(held):
+    """From lying on one side, the first moments of a sit-up are the hips and legs going back
+    towards the midline, whichever side the person then sits up on: the lean is taken net of
+    that return, and where that leaves it unsure (close to none, or against the raw shift by
+    less than half the return) the onset waits for a clearer one.  Five people, each sitting up
+    and moving to the edge from either side towards either side (40 sit-ups): all right.
+    Measured: 40 of 40 (38 of 40 without the wait; the wait delays 5 of the 40 by 0.1-0.5 s)."""
+    right, lat = [], []
+    for seed in range(5):
+        for kind in ("sit", "edge"):
+            for lie, toward in ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)):
+                r, onset = from_side_lying(seed, lie, toward, kind)
+                tr = BedTracker(night_model(), r.fs)
+                kg = calibrated_kg(r)
+                ev = [
+                    e
+                    for i in range(0, len(r.t), 10)
+                    for e in tr.feed(r.t[i : i + 10], kg[i : i + 10])
+                ]
+                up = [e for e in ev if e.name == "sitting_up_started"]
+                assert len(up) == 1 and up[0].t >= onset, (seed, kind, lie, toward, up)
+                right.append(up[0].side == ("right" if toward > 0 else "left"))
+                lat.append(up[0].t - onset)
+    held("side right from lying on a side", sum(right), "==", len(right), "of 40")
+    held("onset from side lying, median", float(np.median(lat)), "<=", 2.0, "s")
 
 
 def test_an_onset_that_was_no_sit_up_is_cancelled():

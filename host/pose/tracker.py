@@ -49,6 +49,14 @@ class TrackerConfig:
     onset: OnsetConfig = OnsetConfig()
     onset_timeout_s: float = 6.0  # no sat_up this long after an onset, and lying: cancelled
     onset_refractory_s: float = 10.0
+    # A lean within side_margin (u units) of none does not yet say which side, nor does one that
+    # points against the raw sideways shift by less than side_share of the way back to the
+    # midline it was taken net of (that return is estimated from how far the sit-up has gone,
+    # and early on the estimate is rough): the onset waits for a clearer lean, at most
+    # side_wait_s after the first candidate, then goes with the best guess.
+    side_margin: float = 0.01
+    side_share: float = 0.5
+    side_wait_s: float = 0.6
 
 
 class BedTracker:
@@ -93,6 +101,8 @@ class BedTracker:
         self._onset_t: float | None = None  # a sitting_up_started not yet resolved
         self._onset_side = "right"
         self._last_onset = -1e18
+        self._cand_t: float | None = None  # the first candidate of the run now waiting on a side
+        self._cand_last = -1e18
         self._u_now = 0.0
         # Where the person lies on their back (lateral CoP): a sit-up ends near it, so the way
         # back to it from a side-lying start is not the side they sit up on (see _lean).
@@ -180,18 +190,30 @@ class BedTracker:
                 and self._onset_t is None
                 and o.t[k] - self._last_onset >= cfg.onset_refractory_s
             )
-            if armed and o.candidate[k]:
-                t = float(o.t[k])
-                self._onset_t = self._last_onset = t
-                conf = float(min(1.0, o.footward[k] / (2 * cfg.onset.footward)))
-                # Which way the person leans as they start: the end of a sit-up from lying on
-                # one side can be anywhere, the start of it points the way.
-                lean = self._lean(float(o.footward[k]), float(o.sideways[k]), float(o.u_ref[k]))
-                self._onset_side = "right" if lean > 0 else "left"
-                events.append(BedEvent("sitting_up_started", t, conf, self.pose, self._onset_side))
+            if not (armed and o.candidate[k]):
+                continue
+            t = float(o.t[k])
+            if self._cand_t is None or t - self._cand_last > cfg.side_wait_s:
+                self._cand_t = t
+            self._cand_last = t
+            # Which way the person leans as they start: the end of a sit-up from lying on
+            # one side can be anywhere, the start of it points the way.
+            lean, back = self._lean(float(o.footward[k]), float(o.sideways[k]), float(o.u_ref[k]))
+            sideways = float(o.sideways[k])
+            unsure = abs(lean) < cfg.side_margin or (
+                lean * sideways < 0 and abs(lean) < cfg.side_share * abs(back)
+            )
+            if unsure and t - self._cand_t < cfg.side_wait_s:
+                continue
+            self._onset_t = self._last_onset = t
+            self._cand_t = None
+            conf = float(min(1.0, o.footward[k] / (2 * cfg.onset.footward)))
+            self._onset_side = "right" if lean > 0 else "left"
+            events.append(BedEvent("sitting_up_started", t, conf, self.pose, self._onset_side))
 
-    def _lean(self, footward: float, sideways: float, u_ref: float) -> float:
-        """The sideways lean of a starting sit-up (+ towards the sleeper's right).
+    def _lean(self, footward: float, sideways: float, u_ref: float) -> tuple[float, float]:
+        """The sideways lean of a starting sit-up (+ towards the sleeper's right), and the way
+        back to the midline it is taken net of.
 
         From lying on one side the hips and bent legs go back towards the midline as the trunk
         rises, and early on that return can outweigh the lean the person sits up with.  The
@@ -199,10 +221,11 @@ class BedTracker:
         share comes from the footward shift, which grows with 1 - cos of the trunk's angle and
         reaches `full_footward` sitting upright."""
         if self.midline_u is None:
-            return sideways
+            return sideways, 0.0
         c = self.cfg.onset
         done = math.acos(1.0 - min(max(footward / c.full_footward, 0.0), 1.0)) / (math.pi / 2)
-        return sideways - done * (self.midline_u - u_ref)
+        back = done * (self.midline_u - u_ref)
+        return sideways - back, back
 
     def _occupancy(self, t: float, total: float, events: list[BedEvent]) -> None:
         cfg = self.cfg
