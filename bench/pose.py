@@ -219,6 +219,54 @@ def onset_features(night: Night) -> tuple[list, np.ndarray, np.ndarray, list]:
     return pos, X[neg], episode, sides
 
 
+FIRST_TAUS = (0.4, 1.0, 1.5)  # s after a movement begins
+
+
+def first_seconds(night: Night) -> dict:
+    """What each kind of movement does to the four loads in its first 1.5 s (issue 13's "is there
+    an earlier sign of a sit-up"): per kind and time since the movement began, the 95th
+    percentile of the total load's change (mean over 0.3 s, share of the load before), of the
+    largest cell's rate of change (share of the load per second), and the median footward
+    (along the bed, + towards the foot) and |sideways| CoP shift (u, v units)."""
+    r = night.recording
+    kg = calibrated_kg(r)
+    p = kg.sum(axis=1)
+    u = ((kg[:, 1] + kg[:, 3]) - (kg[:, 0] + kg[:, 2])) / (2 * p)
+    v = ((kg[:, 0] + kg[:, 1]) - (kg[:, 2] + kg[:, 3])) / (2 * p)
+    rate = np.r_[np.zeros((1, 4)), np.diff(kg, axis=0)] * r.fs
+    out: dict = {}
+    for kind in ("limb", "turn", "sit_up", "to_edge"):
+        rows = []
+        for t0, _t1, k in r.moves:
+            i0 = int(np.searchsorted(r.t, t0))
+            if k != kind or i0 < 20 or i0 + 20 > len(p):
+                continue
+            pre = slice(i0 - 15, i0 - 2)
+            w, u0, v0 = p[pre].mean(), u[pre].mean(), v[pre].mean()
+            row = []
+            for tau in FIRST_TAUS:
+                j = i0 + round(tau * r.fs)
+                k3 = slice(j - 1, j + 2)
+                row.append(
+                    (
+                        abs(p[k3].mean() - w) / w,
+                        np.abs(rate[i0 : j + 1]).max() / w,
+                        v0 - v[k3].mean(),
+                        abs(u[k3].mean() - u0),
+                    )
+                )
+            rows.append(row)
+        a = np.array(rows)
+        out[kind] = {
+            "n": len(rows),
+            "load_p95": np.percentile(a[:, :, 0], 95, axis=0).round(4).tolist(),
+            "cell_rate_p95": np.percentile(a[:, :, 1], 95, axis=0).round(4).tolist(),
+            "footward_median": np.median(a[:, :, 2], axis=0).round(4).tolist(),
+            "sideways_median": np.median(a[:, :, 3], axis=0).round(4).tolist(),
+        }
+    return out
+
+
 def onset_bound(seeds: tuple[int, ...], hours: float = 8.0, per_night: int = 1) -> dict:
     """How soon after its onset any detector monotone in the onset detector's features could see
     each sit-up with at most `per_night` false onsets a night (`scoring.earliest_separable`)."""
@@ -296,7 +344,18 @@ def events_section() -> dict:
         f"  sat_up: from the end median {got['sat_up_median_s']:.2f} s p95 "
         f"{got['sat_up_p95_s']:.2f} s, {got['sat_up_false']} false"
     )
-    return {"night0": got, "bound": bound}
+    first = first_seconds(generate_night(0, hours=8.0))
+    taus = "/".join(f"{x:g}" for x in FIRST_TAUS)
+    print(f"  the first seconds of each movement on night 0, at {taus} s after it begins:")
+    for kind, f in first.items():
+        print(
+            f"    {kind:8s} (n={f['n']:3d}) total load change p95 "
+            f"{'/'.join(f'{x:.3f}' for x in f['load_p95'])}, largest cell rate p95 "
+            f"{'/'.join(f'{x:.2f}' for x in f['cell_rate_p95'])} /s, footward median "
+            f"{'/'.join(f'{x:.3f}' for x in f['footward_median'])}, |sideways| median "
+            f"{'/'.join(f'{x:.3f}' for x in f['sideways_median'])}"
+        )
+    return {"night0": got, "bound": bound, "first_seconds": first}
 
 
 def save(figures: dict, path: Path = RESULTS) -> None:
