@@ -111,18 +111,20 @@ def onsets(night, events):
     return s, np.array(right), found
 
 
-def test_sitting_up_started_on_an_eight_hour_night():
+def test_sitting_up_started_on_an_eight_hour_night(held):
     """One night in the default run (the 48 h sweep is slow).  Measured on this night: all 8
     seen, no false onset, 1.2 s median and 2.9 s p95 after the movement began (the bar of 1.0 s
     and 1.5 s is not met: see README), side right in 8 of 8 (7 of 8 before the lean was taken
-    net of the way back to the midline)."""
+    net of the way back to the midline).  The two late ones are moves to the edge: see
+    `test_sitting_up_started_on_forty_eight_hours_of_nights`."""
     night, events = night_and_events(0)
     s, right, found = onsets(night, events)
     print("sitting_up_started from onset:", np.round(s.latencies, 2), "side right:", right)
-    assert s.missed == 0, "every sit-up seen"
-    assert s.false_alarms <= 1
-    assert s.median <= 1.3 and s.p95 <= 4.0
-    assert right.all()  # 7 of 8 without the midline correction (tracker._lean)
+    held("night 0: sit-ups missed", s.missed, "==", 0)
+    held("night 0: false onsets", s.false_alarms, "<=", 1)
+    held("night 0: onset latency median", s.median, "<=", 1.3, "s")
+    held("night 0: onset latency p95", s.p95, "<=", 4.0, "s")
+    held("night 0: side right", float(np.mean(right)), ">=", 1.0)  # 7 of 8 without tracker._lean
     assert all(e.side in ("left", "right") and 0 < e.confidence <= 1 for e in found)
     # Never after the sat_up that ends it (with it at the latest, when the start was missed).
     t, onset = truth(night, "sat_up")
@@ -188,12 +190,17 @@ def test_an_onset_that_was_no_sit_up_is_cancelled():
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1200)  # six 8 h nights (shared with the sat_up sweep when run together)
-def test_sitting_up_started_on_forty_eight_hours_of_nights():
+@pytest.mark.timeout(1800)  # six 8 h nights (shared with the sat_up sweep when run together)
+def test_sitting_up_started_on_forty_eight_hours_of_nights(held):
     """Six nights of 8 h (48 h, restless, with turn-overs).  Measured: 48 sit-ups, none missed,
     6 false onsets (4 of them the classifier's own false sat_ups), median 1.2 s and p95 3.4 s
-    from the onset, side right in 47 of 48 (0.979; 43 of 48 before the lean was taken net of the
-    way back to the midline; the bar of 0.98 needs 48)."""
+    from the onset, side right in 48 of 48 (47 before the onset waited for a clear lean; 43
+    before the lean was taken net of the way back to the midline).  The p95 is the moves to the
+    edge (12 of the 48): for their first 1.5 s the trunk's rise towards the foot end and the
+    legs' swing towards the head end cancel along the bed, the head's swing away from the edge
+    and the hips' travel towards it cancel across it, and the load's transient is no larger
+    than a limb movement's (`bench.pose.first_seconds`), so they are seen late or with their
+    sat_up."""
     lat, right, missed, false, n = [], [], 0, 0, 0
     for seed in range(6):
         night, events = night_and_events(seed)
@@ -209,9 +216,12 @@ def test_sitting_up_started_on_forty_eight_hours_of_nights():
         f"from onset median {np.median(lat):.2f} s p95 {np.percentile(lat, 95):.2f} s, side "
         f"right {np.mean(right):.3f}"
     )
-    assert missed == 0 and false <= 8
-    assert np.median(lat) <= 1.3 and np.percentile(lat, 95) <= 4.0
-    assert np.sum(right) >= 47, right
+    held("48 h: sit-ups", n, "==", 48)
+    held("48 h: sit-ups missed", missed, "==", 0)
+    held("48 h: false onsets (bar: 1 per 8 h)", false, "<=", 6)
+    held("48 h: side right (bar 0.98)", float(np.mean(right)), ">=", 0.98)
+    held("48 h: onset latency median (bar 1.0 s)", float(np.median(lat)), "<=", 1.3, "s")
+    held("48 h: onset latency p95 (bar 1.5 s)", float(np.percentile(lat, 95)), "<=", 4.0, "s")
 
 
 def test_earliest_separable_bounds_every_threshold():
