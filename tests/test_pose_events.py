@@ -9,6 +9,7 @@ import pytest
 from test_pose_support import calibrated_kg, night_and_events, night_model, run_night, truth
 
 from host.pose import scoring
+from host.pose.onset import OnsetDetector
 from host.pose.tracker import BedTracker
 from sim_devices.bed import posture as P
 from sim_devices.bed import scenes as S
@@ -18,6 +19,7 @@ from sim_devices.bed.cells import random_cells
 from sim_devices.bed.motion import Hold, Move
 from sim_devices.bed.night import generate_night
 from sim_devices.bed.recording import record
+from sim_devices.bed.statics import corner_loads
 
 
 def score(night, events, name):
@@ -113,17 +115,17 @@ def onsets(night, events):
 
 def test_sitting_up_started_on_an_eight_hour_night(held):
     """One night in the default run (the 48 h sweep is slow).  Measured on this night: all 8
-    seen, no false onset, 1.2 s median and 2.9 s p95 after the movement began (the bar of 1.0 s
-    and 1.5 s is not met: see README), side right in 8 of 8 (7 of 8 before the lean was taken
-    net of the way back to the midline).  The two late ones are moves to the edge: see
-    `test_sitting_up_started_on_forty_eight_hours_of_nights`."""
+    seen, no false onset, 1.2 s median and 1.73 s p95 after the movement began (2.9 s before
+    the detector's second branch, for moves to the edge; the bar of 1.0 s and 1.5 s is not met:
+    see README), side right in 8 of 8 (7 of 8 before the lean was taken net of the way back to
+    the midline)."""
     night, events = night_and_events(0)
     s, right, found = onsets(night, events)
     print("sitting_up_started from onset:", np.round(s.latencies, 2), "side right:", right)
     held("night 0: sit-ups missed", s.missed, "==", 0)
     held("night 0: false onsets", s.false_alarms, "<=", 1)
     held("night 0: onset latency median", s.median, "<=", 1.3, "s")
-    held("night 0: onset latency p95", s.p95, "<=", 4.0, "s")
+    held("night 0: onset latency p95", s.p95, "<=", 2.0, "s")
     held("night 0: side right", float(np.mean(right)), ">=", 1.0)  # 7 of 8 without tracker._lean
     assert all(e.side in ("left", "right") and 0 < e.confidence <= 1 for e in found)
     # Never after the sat_up that ends it (with it at the latest, when the start was missed).
@@ -132,6 +134,30 @@ def test_sitting_up_started_on_an_eight_hour_night(held):
     up = scoring.match(sat, t, onset)
     for j, k in zip(s.matched, up.matched, strict=True):
         assert found[j].t <= sat[k]
+
+
+def to_the_edge(drop: float, seed: int = 0) -> np.ndarray:
+    """Four corner loads at 10 Hz: 70 kg lying still for 5 s, then over 2 s the centre of
+    pressure goes 27 cm sideways (0.3 of the bed's width) and 7 cm footward, and `drop` of the
+    load leaves the bed; held 1 s.  With sensor noise as the bed board's cells have it."""
+    s = np.r_[np.zeros(50), np.linspace(0.0, 1.0, 20), np.ones(10)]
+    p, x, y = 70.0 * (1.0 - drop * s), 0.27 * s, 0.30 - 0.07 * s
+    noise = np.random.default_rng(seed).normal(0.0, 0.02, (len(s), 4))
+    return corner_loads(p, x, y, 0.9, 2.0) + noise
+
+
+def test_a_move_to_the_edge_is_an_onset_and_a_turn_towards_it_is_not():
+    """The onset detector's second branch: far towards an edge with the trunk up is a move to
+    the edge only once the feet take load off the bed; the same shift with the load all on the
+    bed (a turn-over towards the edge) is no onset, and neither branch fires while lying still."""
+    t = np.arange(80) / 10.0
+    edge = OnsetDetector(10.0).feed(t, to_the_edge(drop=0.1))
+    assert not edge.candidate[:50].any()
+    assert edge.candidate[-5:].all() and edge.edge[-5:].all()
+    assert edge.sideways[-1] > 0.25 and edge.drop[-1] > 0.09 and edge.footward[-1] > 0.04
+    turn = OnsetDetector(10.0).feed(t, to_the_edge(drop=0.0))
+    assert not turn.candidate.any()
+    assert abs(turn.drop[-1]) < 0.01
 
 
 def from_side_lying(seed: int, lie: float, toward: float, kind: str):
@@ -159,7 +185,8 @@ def test_the_side_from_lying_on_either_side(held):
     that return, and where that leaves it unsure (close to none, or against the raw shift by
     less than half the return) the onset waits for a clearer one.  Five people, each sitting up
     and moving to the edge from either side towards either side (40 sit-ups): all right.
-    Measured: 40 of 40 (38 of 40 without the wait; the wait delays 5 of the 40 by 0.1-0.5 s)."""
+    Measured: 40 of 40 (38 of 40 without the wait; the wait delays 5 of the 40 by 0.1-0.5 s),
+    median 1.55 s from the onset."""
     right, lat = [], []
     for seed in range(5):
         for kind in ("sit", "edge"):
@@ -193,13 +220,14 @@ def test_an_onset_that_was_no_sit_up_is_cancelled():
 @pytest.mark.timeout(1800)  # six 8 h nights (shared with the sat_up sweep when run together)
 def test_sitting_up_started_on_forty_eight_hours_of_nights(held):
     """Six nights of 8 h (48 h, restless, with turn-overs).  Measured: 48 sit-ups, none missed,
-    6 false onsets (4 of them the classifier's own false sat_ups), median 1.2 s and p95 3.4 s
-    from the onset, side right in 48 of 48 (47 before the onset waited for a clear lean; 43
-    before the lean was taken net of the way back to the midline).  The p95 is the moves to the
-    edge (12 of the 48): for their first 1.5 s the trunk's rise towards the foot end and the
-    legs' swing towards the head end cancel along the bed, the head's swing away from the edge
-    and the hips' travel towards it cancel across it, and the load's transient is no larger
-    than a limb movement's (`bench.pose.first_seconds`), so they are seen late or with their
+    6 false onsets (4 of them the classifier's own false sat_ups), median 1.2 s and p95 2.66 s
+    from the onset (3.4 s before the second branch for moves to the edge), side right in 48 of
+    48 (47 before the onset waited for a clear lean; 43 before the lean was taken net of the way
+    back to the midline).  The p95 is the moves to the edge (12 of the 48): for their first
+    1.5 s the trunk's rise towards the foot end and the legs' swing towards the head end cancel
+    along the bed, the head's swing away from the edge and the hips' travel towards it cancel
+    across it, and the load's transient is no larger than a limb movement's
+    (`bench.pose.first_seconds`), so they are seen late (the second branch) or with their
     sat_up."""
     lat, right, missed, false, n = [], [], 0, 0, 0
     for seed in range(6):
@@ -221,7 +249,7 @@ def test_sitting_up_started_on_forty_eight_hours_of_nights(held):
     held("48 h: false onsets (bar: 1 per 8 h)", false, "<=", 6)
     held("48 h: side right (bar 0.98)", float(np.mean(right)), ">=", 0.98)
     held("48 h: onset latency median (bar 1.0 s)", float(np.median(lat)), "<=", 1.3, "s")
-    held("48 h: onset latency p95 (bar 1.5 s)", float(np.percentile(lat, 95)), "<=", 4.0, "s")
+    held("48 h: onset latency p95 (bar 1.5 s)", float(np.percentile(lat, 95)), "<=", 2.8, "s")
 
 
 def test_earliest_separable_bounds_every_threshold():

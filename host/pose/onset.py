@@ -36,6 +36,16 @@ class OnsetConfig:
     # along the movement a shift is (tracker._lean).  Measured on generated nights 20-23, never
     # on the nights that are scored (0-7).
     full_footward: float = 0.23
+    # The second branch, a move to the edge: for its first 1.5 s or so the trunk's rise and the
+    # legs' swing cancel along the bed and across it (README "Performance"), so it is seen late,
+    # once the person is near the edge (sideways beyond edge_sideways, a fifth of the bed's
+    # width), the trunk up (footward beyond edge_footward) and the feet down (the bed's total load
+    # short of the reference's by edge_drop of it, mean over drop_s: the bounce averages out).
+    # Measured on generated nights 20-23, never on the scored nights 0-5.
+    edge_sideways: float = 0.2
+    edge_footward: float = 0.04
+    edge_drop: float = 0.06
+    drop_s: float = 0.5
 
 
 @dataclass
@@ -49,6 +59,8 @@ class OnsetSamples:
     sideways: np.ndarray
     u_ref: np.ndarray  # the reference's lateral CoP
     growth: np.ndarray  # how much the footward shift grew over the last rate_s
+    drop: np.ndarray  # the share of the reference's total load gone, mean over drop_s
+    edge: np.ndarray  # the candidate is a move to the edge (the second branch)
 
 
 class OnsetDetector:
@@ -62,6 +74,10 @@ class OnsetDetector:
         self.n_lag = max(1, round(c.ref_lag_s * fs))
         self.n_ref = max(2, round(c.ref_len_s * fs))
         self.n_rate = max(1, round(c.rate_s * fs))
+        self.n_drop = max(1, round(c.drop_s * fs))
+        # Total load over the longer of the reference's and the drop's windows, and their sums.
+        self._p: deque[float] = deque(maxlen=max(self.n_ref, self.n_drop))
+        self._sp_ref = self._sp_drop = 0.0
         self._n = 0  # samples seen
         self._cells = [(0.0, 0.0, 0.0, 0.0)] * self.n_ref  # the last second of loads, a ring
         self._s1 = [0.0] * 4  # per cell: sum and sum of squares over the ring
@@ -69,22 +85,23 @@ class OnsetDetector:
         self._u: deque[float] = deque(maxlen=self.n_ref)
         self._v: deque[float] = deque(maxlen=self.n_ref + self.n_rate + self.n_short)
         self._su = self._sv = 0.0  # sums of the last n_ref u and v
-        self._pending: deque[tuple[int, float, float]] = deque()  # still seconds, too recent
-        self._ref: tuple[float, float] | None = None  # the latest still second old enough
+        # Still seconds, too recent yet: (sample, mean u, mean v, mean total load).
+        self._pending: deque[tuple[int, float, float, float]] = deque()
+        self._ref: tuple[float, float, float] | None = None  # the latest still second old enough
 
     def feed(self, t: np.ndarray, loads: np.ndarray) -> OnsetSamples:
         t = np.atleast_1d(np.asarray(t, float))
         rows = np.asarray(loads, float).reshape(-1, 4)
         n = len(t)
-        cand = np.zeros(n, bool)
-        foot, side, u_ref, grow = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        cand, edge = np.zeros(n, bool), np.zeros(n, bool)
+        foot, side, u_ref, grow, drop = (np.zeros(n) for _ in range(5))
         for k in range(n):
             r = self._step(rows[k])
             if r is not None:
-                cand[k], foot[k], side[k], u_ref[k], grow[k] = r
-        return OnsetSamples(t, cand, foot, side, u_ref, grow)
+                cand[k], edge[k], foot[k], side[k], u_ref[k], grow[k], drop[k] = r
+        return OnsetSamples(t, cand, foot, side, u_ref, grow, drop, edge)
 
-    def _step(self, row: np.ndarray) -> tuple[bool, float, float, float, float] | None:
+    def _step(self, row: np.ndarray) -> tuple[bool, bool, float, float, float, float, float] | None:
         c = self.cfg
         hl, hr, fl, fr = (float(x) for x in row)
         p = hl + hr + fl + fr
@@ -99,6 +116,14 @@ class OnsetDetector:
         self._v.append(v)
         self._su += u
         self._sv += v
+        ps = self._p
+        if len(ps) >= self.n_drop:
+            self._sp_drop -= ps[-self.n_drop]
+        if len(ps) >= self.n_ref:
+            self._sp_ref -= ps[-self.n_ref]
+        ps.append(p)
+        self._sp_ref += p
+        self._sp_drop += p
         slot = n % self.n_ref
         for i, (new, gone) in enumerate(zip((hl, hr, fl, fr), self._cells[slot], strict=True)):
             self._s1[i] += new - gone
@@ -112,12 +137,13 @@ class OnsetDetector:
                 max(s2 / k - (s1 / k) ** 2, 0.0) for s1, s2 in zip(self._s1, self._s2, strict=True)
             )
             if var / max(load, 1e-9) ** 2 < 10.0**c.still_energy:
-                self._pending.append((n, self._su / self.n_ref, self._sv / self.n_ref))
+                k = self.n_ref
+                self._pending.append((n, self._su / k, self._sv / k, self._sp_ref / k))
         while self._pending and self._pending[0][0] <= n - self.n_lag:
             self._ref = self._pending.popleft()[1:]
         if self._ref is None or len(self._v) < self.n_rate + self.n_short:
             return None
-        u_ref, v_ref = self._ref
+        u_ref, v_ref, p_ref = self._ref
         scale = max(0.5 - v_ref, 0.05)
         vs = list(self._v)
         v_now = sum(vs[-self.n_short :]) / self.n_short
@@ -126,7 +152,14 @@ class OnsetDetector:
         footward = (v_ref - v_now) / scale
         growth = (v_before - v_now) / scale
         sideways = u_now - u_ref
-        is_onset = (
+        drop = (p_ref - self._sp_drop / min(len(self._p), self.n_drop)) / max(abs(p_ref), 1e-9)
+        sit = (
             footward > c.footward and growth > c.rate and abs(sideways) < c.lateral_ratio * footward
         )
-        return is_onset, footward, sideways, u_ref, growth
+        edge = (
+            not sit
+            and abs(sideways) > c.edge_sideways
+            and footward > c.edge_footward
+            and drop > c.edge_drop
+        )
+        return sit or edge, edge, footward, sideways, u_ref, growth, drop

@@ -198,8 +198,11 @@ class BedTracker:
             self._cand_last = t
             # Which way the person leans as they start: the end of a sit-up from lying on
             # one side can be anywhere, the start of it points the way.
-            lean, back = self._lean(float(o.footward[k]), float(o.sideways[k]), float(o.u_ref[k]))
             sideways = float(o.sideways[k])
+            if o.edge[k]:  # a fifth of the bed's width towards an edge: no return is that large
+                lean, back = sideways, 0.0
+            else:
+                lean, back = self._lean(float(o.footward[k]), sideways, float(o.u_ref[k]))
             unsure = abs(lean) < cfg.side_margin or (
                 lean * sideways < 0 and abs(lean) < cfg.side_share * abs(back)
             )
@@ -207,7 +210,9 @@ class BedTracker:
                 continue
             self._onset_t = self._last_onset = t
             self._cand_t = None
-            conf = float(min(1.0, o.footward[k] / (2 * cfg.onset.footward)))
+            c = cfg.onset
+            conf = o.drop[k] / (2 * c.edge_drop) if o.edge[k] else o.footward[k] / (2 * c.footward)
+            conf = float(min(1.0, conf))
             self._onset_side = "right" if lean > 0 else "left"
             events.append(BedEvent("sitting_up_started", t, conf, self.pose, self._onset_side))
 
