@@ -288,7 +288,8 @@ def test_no_detector_on_the_onset_features_meets_the_latency_bar():
     |sideways|) can see every sit-up by 1.5 s at p95 with at most 1 false onset per 8 h, however
     its thresholds are set (`scoring.earliest_separable`).  Measured: median 0.95 s, p95 1.70 s,
     and one sit-up (to the edge, mostly sideways) never separable at all; with none allowed
-    1.10 s and 2.10 s.  The detector's own figures are 1.2 s and 3.4 s."""
+    1.10 s and 2.10 s.  The detector's own figures are 1.2 s and 2.66 s (3.4 s on these
+    features alone: its second branch, for moves to the edge, also takes the load leaving)."""
     from bench.pose import onset_bound
 
     b = onset_bound(tuple(range(6)), per_night=1)
