@@ -50,6 +50,10 @@ CODE = re.compile(r"```.*?```|`[^`\n]*`|<!--.*?-->", re.S)
 # value that is also a measurement somewhere is given with the words around it ("every 0.5 s"):
 # an entry covers a figure where the README has the entry's words around it.
 SPEC: dict[str, str] = {
+    "6 % of the load": "the onset detector's edge branch: its load-drop threshold (host/pose/onset.py)",
+    "6 % of the bed's load": "the onset detector's edge branch: its load-drop threshold",
+    "at most 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",
+    "waits up to 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",
     "every 8 KB": "the MicroPython loop's GC_EVERY",
     "40 KB more": "the heap's shortfall: 296 KB needed, 256 KB asked",
     "about 2.4 s at most": "PEER_QUIET_S (2 s) plus a handshake's retries (host/radio/session.py)",
@@ -142,7 +146,7 @@ TESTED: dict[str, str] = {
     # bed sensing on PMD and on the 48 h of generated nights
     "2–10 %": "tests/test_pose_accuracy.py",
     "1.2 s": "tests/test_pose_events.py; tests/test_room_gateway.py",
-    "3.4 s": "tests/test_pose_events.py",
+    "2.66 s": "tests/test_pose_events.py",
     "0.60 s": "tests/test_pose_events.py",
     "0.90 s": "tests/test_pose_events.py",
     # the robot's core and its MicroPython gateway

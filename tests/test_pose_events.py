@@ -9,8 +9,17 @@ import pytest
 from test_pose_support import calibrated_kg, night_and_events, night_model, run_night, truth
 
 from host.pose import scoring
+from host.pose.onset import OnsetDetector
 from host.pose.tracker import BedTracker
+from sim_devices.bed import posture as P
+from sim_devices.bed import scenes as S
+from sim_devices.bed.anthropometry import random_person
+from sim_devices.bed.bed import Bed
+from sim_devices.bed.cells import random_cells
+from sim_devices.bed.motion import Hold, Move
 from sim_devices.bed.night import generate_night
+from sim_devices.bed.recording import record
+from sim_devices.bed.statics import corner_loads
 
 
 def score(night, events, name):
@@ -104,18 +113,20 @@ def onsets(night, events):
     return s, np.array(right), found
 
 
-def test_sitting_up_started_on_an_eight_hour_night():
+def test_sitting_up_started_on_an_eight_hour_night(held):
     """One night in the default run (the 48 h sweep is slow).  Measured on this night: all 8
-    seen, no false onset, 1.2 s median and 2.9 s p95 after the movement began (the bar of 1.0 s
-    and 1.5 s is not met: see README), side right in 8 of 8 (7 of 8 before the lean was taken
-    net of the way back to the midline)."""
+    seen, no false onset, 1.2 s median and 1.73 s p95 after the movement began (2.9 s before
+    the detector's second branch, for moves to the edge; the bar of 1.0 s and 1.5 s is not met:
+    see README), side right in 8 of 8 (7 of 8 before the lean was taken net of the way back to
+    the midline)."""
     night, events = night_and_events(0)
     s, right, found = onsets(night, events)
     print("sitting_up_started from onset:", np.round(s.latencies, 2), "side right:", right)
-    assert s.missed == 0, "every sit-up seen"
-    assert s.false_alarms <= 1
-    assert s.median <= 1.3 and s.p95 <= 4.0
-    assert right.all()  # 7 of 8 without the midline correction (tracker._lean)
+    held("night 0: sit-ups missed", s.missed, "==", 0)
+    held("night 0: false onsets", s.false_alarms, "<=", 1)
+    held("night 0: onset latency median", s.median, "<=", 1.3, "s")
+    held("night 0: onset latency p95", s.p95, "<=", 2.0, "s")
+    held("night 0: side right", float(np.mean(right)), ">=", 1.0)  # 7 of 8 without tracker._lean
     assert all(e.side in ("left", "right") and 0 < e.confidence <= 1 for e in found)
     # Never after the sat_up that ends it (with it at the latest, when the start was missed).
     t, onset = truth(night, "sat_up")
@@ -123,6 +134,77 @@ def test_sitting_up_started_on_an_eight_hour_night():
     up = scoring.match(sat, t, onset)
     for j, k in zip(s.matched, up.matched, strict=True):
         assert found[j].t <= sat[k]
+
+
+def to_the_edge(drop: float, seed: int = 0) -> np.ndarray:
+    """Four corner loads at 10 Hz: 70 kg lying still for 5 s, then over 2 s the centre of
+    pressure goes 27 cm sideways (0.3 of the bed's width) and 7 cm footward, and `drop` of the
+    load leaves the bed; held 1 s.  With sensor noise as the bed board's cells have it."""
+    s = np.r_[np.zeros(50), np.linspace(0.0, 1.0, 20), np.ones(10)]
+    p, x, y = 70.0 * (1.0 - drop * s), 0.27 * s, 0.30 - 0.07 * s
+    noise = np.random.default_rng(seed).normal(0.0, 0.02, (len(s), 4))
+    return corner_loads(p, x, y, 0.9, 2.0) + noise
+
+
+def test_a_move_to_the_edge_is_an_onset_and_a_turn_towards_it_is_not():
+    """The onset detector's second branch: far towards an edge with the trunk up is a move to
+    the edge only once the feet take load off the bed; the same shift with the load all on the
+    bed (a turn-over towards the edge) is no onset, and neither branch fires while lying still."""
+    t = np.arange(80) / 10.0
+    edge = OnsetDetector(10.0).feed(t, to_the_edge(drop=0.1))
+    assert not edge.candidate[:50].any()
+    assert edge.candidate[-5:].all() and edge.edge[-5:].all()
+    assert edge.sideways[-1] > 0.25 and edge.drop[-1] > 0.09 and edge.footward[-1] > 0.04
+    turn = OnsetDetector(10.0).feed(t, to_the_edge(drop=0.0))
+    assert not turn.candidate.any()
+    assert abs(turn.drop[-1]) < 0.01
+
+
+def from_side_lying(seed: int, lie: float, toward: float, kind: str):
+    """A person gets in, lies on their back, turns onto one side (`lie`: +1 right), lies still,
+    then sits up in bed or moves to the edge towards `toward`; the recording and the sit-up's
+    onset (s)."""
+    rng = np.random.default_rng([seed, 13])
+    bed, person, cells = Bed(), random_person(rng), random_cells(rng)
+    steps = [Hold(P.out_of_bed(person, bed, rng), 20.0, "out_of_bed")]
+    scene, now = S.get_in(person, bed, rng)
+    steps += [*scene, Hold(now, 30.0, "lying")]
+    side = P.lying_side(person, bed, rng, side=lie)
+    steps += [Move(now, side, 3.0, kind="turn", spike=0.15, sweep_x=0.05 * lie)]
+    steps += [Hold(side, 40.0, "lying")]
+    go = S.to_edge if kind == "edge" else S.sit_up
+    scene, up = go(person, bed, rng, side, side=toward)
+    onset = sum(round(s.duration * 10.0) / 10.0 for s in steps)
+    steps += [*scene, Hold(up, 10.0, "sitting")]
+    return record(f"side{seed}", person, bed, cells, steps, 10.0, rng), onset
+
+
+def test_the_side_from_lying_on_either_side(held):
+    """From lying on one side, the first moments of a sit-up are the hips and legs going back
+    towards the midline, whichever side the person then sits up on: the lean is taken net of
+    that return, and where that leaves it unsure (close to none, or against the raw shift by
+    less than half the return) the onset waits for a clearer one.  Five people, each sitting up
+    and moving to the edge from either side towards either side (40 sit-ups): all right.
+    Measured: 40 of 40 (38 of 40 without the wait; the wait delays 5 of the 40 by 0.1-0.5 s),
+    median 1.55 s from the onset."""
+    right, lat = [], []
+    for seed in range(5):
+        for kind in ("sit", "edge"):
+            for lie, toward in ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)):
+                r, onset = from_side_lying(seed, lie, toward, kind)
+                tr = BedTracker(night_model(), r.fs)
+                kg = calibrated_kg(r)
+                ev = [
+                    e
+                    for i in range(0, len(r.t), 10)
+                    for e in tr.feed(r.t[i : i + 10], kg[i : i + 10])
+                ]
+                up = [e for e in ev if e.name == "sitting_up_started"]
+                assert len(up) == 1 and up[0].t >= onset, (seed, kind, lie, toward, up)
+                right.append(up[0].side == ("right" if toward > 0 else "left"))
+                lat.append(up[0].t - onset)
+    held("side right from lying on a side", sum(right), "==", len(right), "of 40")
+    held("onset from side lying, median", float(np.median(lat)), "<=", 2.0, "s")
 
 
 def test_an_onset_that_was_no_sit_up_is_cancelled():
@@ -135,12 +217,18 @@ def test_an_onset_that_was_no_sit_up_is_cancelled():
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1200)  # six 8 h nights (shared with the sat_up sweep when run together)
-def test_sitting_up_started_on_forty_eight_hours_of_nights():
+@pytest.mark.timeout(1800)  # six 8 h nights (shared with the sat_up sweep when run together)
+def test_sitting_up_started_on_forty_eight_hours_of_nights(held):
     """Six nights of 8 h (48 h, restless, with turn-overs).  Measured: 48 sit-ups, none missed,
-    6 false onsets (4 of them the classifier's own false sat_ups), median 1.2 s and p95 3.4 s
-    from the onset, side right in 47 of 48 (0.979; 43 of 48 before the lean was taken net of the
-    way back to the midline; the bar of 0.98 needs 48)."""
+    6 false onsets (4 of them the classifier's own false sat_ups), median 1.2 s and p95 2.66 s
+    from the onset (3.4 s before the second branch for moves to the edge), side right in 48 of
+    48 (47 before the onset waited for a clear lean; 43 before the lean was taken net of the way
+    back to the midline).  The p95 is the moves to the edge (12 of the 48): for their first
+    1.5 s the trunk's rise towards the foot end and the legs' swing towards the head end cancel
+    along the bed, the head's swing away from the edge and the hips' travel towards it cancel
+    across it, and the load's transient is no larger than a limb movement's
+    (`bench.pose.first_seconds`), so they are seen late (the second branch) or with their
+    sat_up."""
     lat, right, missed, false, n = [], [], 0, 0, 0
     for seed in range(6):
         night, events = night_and_events(seed)
@@ -156,9 +244,12 @@ def test_sitting_up_started_on_forty_eight_hours_of_nights():
         f"from onset median {np.median(lat):.2f} s p95 {np.percentile(lat, 95):.2f} s, side "
         f"right {np.mean(right):.3f}"
     )
-    assert missed == 0 and false <= 8
-    assert np.median(lat) <= 1.3 and np.percentile(lat, 95) <= 4.0
-    assert np.sum(right) >= 47, right
+    held("48 h: sit-ups", n, "==", 48)
+    held("48 h: sit-ups missed", missed, "==", 0)
+    held("48 h: false onsets (bar: 1 per 8 h)", false, "<=", 6)
+    held("48 h: side right (bar 0.98)", float(np.mean(right)), ">=", 0.98)
+    held("48 h: onset latency median (bar 1.0 s)", float(np.median(lat)), "<=", 1.3, "s")
+    held("48 h: onset latency p95 (bar 1.5 s)", float(np.percentile(lat, 95)), "<=", 2.8, "s")
 
 
 def test_earliest_separable_bounds_every_threshold():
@@ -197,7 +288,8 @@ def test_no_detector_on_the_onset_features_meets_the_latency_bar():
     |sideways|) can see every sit-up by 1.5 s at p95 with at most 1 false onset per 8 h, however
     its thresholds are set (`scoring.earliest_separable`).  Measured: median 0.95 s, p95 1.70 s,
     and one sit-up (to the edge, mostly sideways) never separable at all; with none allowed
-    1.10 s and 2.10 s.  The detector's own figures are 1.2 s and 3.4 s."""
+    1.10 s and 2.10 s.  The detector's own figures are 1.2 s and 2.66 s (3.4 s on these
+    features alone: its second branch, for moves to the edge, also takes the load leaving)."""
     from bench.pose import onset_bound
 
     b = onset_bound(tuple(range(6)), per_night=1)
