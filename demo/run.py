@@ -54,6 +54,8 @@ AWAITED = {
     "TO_BASE": "the robot to reach its base",
 }
 GRACE_S = 20.0  # after the scenario's end: the last trip may still be finishing
+POLL_S = 0.1  # the truth's polling period ...
+POLL_FAST_S = 0.02  # ... and between the sit-up's onset and the base moving
 MOVED_M = 0.02  # the base has started moving once it is this far from where it stood ...
 TURNED_RAD = math.radians(3.0)  # ... or has turned this much on the spot (towards its path)
 NEAR_PERSON_M = 1.0  # the robot gateway's speed rule: at most NEAR_SPEED_MPS this near the person
@@ -265,6 +267,7 @@ class Night:
         self.onset: float | None = None  # scenario t when the person began to sit up
         self.dispatch: float | None = None  # scenario t when the base began to move after it
         self.driving: float | None = None  # ... and when it had left its place (not only turned)
+        self.commanded: float | None = None  # ... and when the base was first told to move
         self.arrivals: dict[str, tuple[float, float]] = {}  # state -> (t, error m)
         self.wall0 = 0.0  # wall clock at scenario t = 0
         self._state = "AT_BASE"
@@ -303,6 +306,13 @@ class Night:
             self._event(t, "truth", "obstacle", name=name, x=o["x"], y=o["y"])
             self.say(f"{t:6.1f}  truth: {name} pushed in at ({o['x']:.2f}, {o['y']:.2f})")
         self._obstacles = set(tr["obstacles"])
+        base = tr.get("base") or {}
+        if (
+            self.onset is not None
+            and self.commanded is None
+            and (base.get("v_set") or base.get("w_set"))
+        ):
+            self.commanded = t
         if self._pose_at_onset is not None and robot is not None and self.driving is None:
             x0, y0, th0 = self._pose_at_onset
             moved = math.dist((x0, y0), (robot["x"], robot["y"])) > MOVED_M
@@ -398,6 +408,36 @@ class Night:
         elif ev in ("safety_stop", "nightstand", "arrived", "bed", "error"):
             self.say(f"{t:6.1f}  {rec['source']}: {ev} {json.dumps(keep)}")
 
+    @property
+    def awaiting_dispatch(self) -> bool:
+        return self.onset is not None and self.dispatch is None
+
+    def dispatch_steps(self) -> dict[str, float | None]:
+        """From the onset (the truth) to each step on the way to the base moving: the bed's
+        onset event, the path planned (or a ready one sent), the robot's accepting it (the
+        gateways' logs), the base told to move and moving (the truth)."""
+        if self.onset is None:
+            return {}
+        t0 = self.onset
+
+        def first(source: str, event: str, **match: Any) -> float | None:
+            for e in self.events:
+                if (
+                    (e["source"], e["event"]) == (source, event)
+                    and e["t"] >= t0 - 0.05
+                    and all(e.get(k) == v for k, v in match.items())
+                ):
+                    return round(e["t"] - t0, 3)
+            return None
+
+        def since(t: float | None) -> float | None:
+            return None if t is None else round(t - t0, 3)
+
+        return {"onset_event": first("room", "bed", name="sitting_up_started"),
+                "path_sent": first("room", "plan"),
+                "path_accepted": first("robot", "path", state="accepted"),
+                "commanded": since(self.commanded), "moving": since(self.dispatch)}  # fmt: skip
+
     def sequence(self) -> list[str]:
         return [str(m.get("new")) for m in self.missions]
 
@@ -427,6 +467,7 @@ def summarise(night: Night) -> dict[str, Any]:
         "sat_up_onset_to_dispatch_s": (
             night.dispatch - night.onset if night.dispatch is not None else nan
         ),  # fmt: skip
+        "dispatch_steps_s": night.dispatch_steps(),
         "dispatch_to_arrival_s": (
             bedside[0] - night.dispatch
             if bedside is not None and night.dispatch is not None
@@ -684,7 +725,8 @@ def main(argv: list[str] | None = None) -> int:
             children.check()
             if night.done() or night.truth["t"] > end:
                 break
-            time.sleep(0.1)
+            # finer while the base is awaited after the onset: the figure is read off the polls
+            time.sleep(POLL_FAST_S if night.awaiting_dispatch else POLL_S)
         night.step()
         # the firmware's pace against real time (simavr falls behind on a busy machine)
         try:

@@ -312,3 +312,54 @@ def test_board_events_become_nightstand_events_but_not_those_of_a_reset() -> Non
     ]
     assert got == [e for e in got[:: app_module.NIGHTSTAND_COPIES]
                    for _ in range(app_module.NIGHTSTAND_COPIES)]  # fmt: skip
+
+
+def _stage(r: Rig, pid: int, pts: list[tuple[int, int]]) -> dict:
+    """The room's PATH_CHUNKs for path `pid`, sent ahead; returns its PATH_COMMIT's fields."""
+    from host.radio.paths import path_crc, split_chunks
+
+    chunks = split_chunks(pts)
+    for i, c in enumerate(chunks):
+        points = [{"x_mm": p[0], "y_mm": p[1]} for p in c]
+        r.radio("PATH_CHUNK", {"path_id": pid, "index": i, "points": points})
+    return {"path_id": pid, "n_points": len(pts), "n_chunks": len(chunks),
+            "crc32": path_crc(pts), "max_speed_mm_s": 300, "goal_theta_mrad": 0,
+            "flags": 0}  # fmt: skip
+
+
+def _statuses(r: Rig, pid: int) -> list[int]:
+    return [f["status"] for _, n, f in r.sent if n == "PATH_STATUS" and f["path_id"] == pid]
+
+
+def test_a_staged_path_is_never_driven_until_its_commit_and_then_at_once() -> None:
+    r = Rig()
+    r.run(0.5)
+    commit = _stage(r, 1, [(0, 0), (0, 1500), (0, 3000)])  # to the robot's left: a turn first
+    r.run(2.0)
+    assert r.app.velocity == (0, 0) and not r.app.follower.has_path and r.app.path_id == 0
+    r.radio("PATH_COMMIT", commit, True)
+    # told at once, in the commit's own call (no control period waited for), at the full turn
+    # rate (the base ramps it up): a trip from standstill starts turning straight away
+    assert _statuses(r, 1) == [r.M.PATH_STATUS_ACCEPTED]
+    assert r.app.velocity[0] == 0 and r.app.velocity[1] == 60, r.app.velocity
+    r.run(3.0)
+    assert r.app.velocity[0] > 0 and r.y > 0.1  # turned, and on its way along the path
+
+
+def test_a_stop_or_a_newer_path_supersedes_what_was_staged() -> None:
+    r = Rig()
+    r.run(0.5)
+    commit = _stage(r, 1, [(0, 0), (3000, 0)])
+    r.radio("STOP", {"reason": r.M.STOP_REASON_HOST}, True)  # staged before the STOP: forgotten
+    r.radio("PATH_COMMIT", commit, True)
+    assert _statuses(r, 1) == [r.M.PATH_STATUS_MISSING_CHUNK]
+    r.run(1.0)
+    assert r.app.velocity == (0, 0) and not r.app.follower.has_path
+    assert r.app.paths.stats.discarded == 1
+    # staged twice (two bedside points), the newer one committed: the older is refused as stale
+    older = _stage(r, 2, [(0, 0), (0, 3000)])
+    newer = _stage(r, 3, [(0, 0), (3000, 0)])
+    r.radio("PATH_COMMIT", newer, True)
+    r.radio("PATH_COMMIT", older, True)
+    assert _statuses(r, 3) == [r.M.PATH_STATUS_ACCEPTED]
+    assert _statuses(r, 2) == [r.M.PATH_STATUS_STALE] and r.app.path_id == 3

@@ -40,6 +40,7 @@ CHUNK_POINTS = M.MAX_LEN[M.PATH_CHUNK]["points"]  # the catalog's MAX_PATH_CHUNK
 MAX_CHUNKS = 255  # n_chunks is a u8
 MAX_SENDABLE_POINTS = CHUNK_POINTS * MAX_CHUNKS
 FLAG_TURN_AT_END = 0x01
+MAX_STAGED = 4  # paths the room keeps staged at once (one per bedside point, and spares)
 DEFAULT_MAX_POINTS = 1000  # what the robot core keeps in RAM by default (4 kB of points)
 
 STATUS_NAMES = {}
@@ -199,12 +200,56 @@ class PathSender:
         self._handles = {}  # commit handles of this sender (also of superseded rounds)
         self._events = []
         self.last_path_id = None
+        self._staged = {}  # path id -> (PATH_CHUNK fields, PATH_COMMIT fields): sent ahead
+        self._staged_order = []  # oldest first (MicroPython dicts are unordered)
 
     def send(self, points_m, now, max_speed=0.3, goal_theta=None):
-        """Start sending a polyline [(x, y) m]; returns its path_id.  Supersedes a path in flight.
+        """Start sending a polyline [(x, y) m]; returns its path_id.  Supersedes a path in flight
+        and every staged one.
 
         max_speed: m/s (0 < v <= 65.535); goal_theta: rad to turn to at the end, or None.
         """
+        path_id, chunk_fields, commit = self._build(points_m, max_speed, goal_theta)
+        self._start(path_id, chunk_fields, commit, now, 0)
+        return path_id
+
+    def stage(self, points_m, now, max_speed=0.3, goal_theta=None):
+        """Send a path's PATH_CHUNKs ahead, without its commit; returns its path_id.
+
+        The robot keeps the chunks and drives nothing until commit(path_id) sends the
+        PATH_COMMIT alone (a chunk lost on the way is sent again on MISSING_CHUNK).  A path
+        sent or committed after it, discard_staged() (on a STOP) or a restart of either side
+        supersedes it.  At most MAX_STAGED are kept, the oldest dropped first.
+        """
+        path_id, chunk_fields, commit = self._build(points_m, max_speed, goal_theta)
+        self._staged[path_id] = (chunk_fields, commit)
+        self._staged_order.append(path_id)
+        while len(self._staged_order) > MAX_STAGED:
+            self._staged.pop(self._staged_order.pop(0), None)
+        for fields in chunk_fields:
+            self.endpoint.send("PATH_CHUNK", fields)
+        return path_id
+
+    def commit(self, path_id, now):
+        """Commit a staged path: only its PATH_COMMIT goes out.  Returns path_id, or None when
+        it is not staged (any more): then send the path afresh."""
+        staged = self._staged.get(path_id)
+        if staged is None:
+            return None
+        self._start(path_id, staged[0], staged[1], now, len(staged[0]))
+        return path_id
+
+    def discard_staged(self):
+        """Forget every staged path (a STOP went out: nothing from before it is committed)."""
+        self._staged = {}
+        self._staged_order = []
+
+    @property
+    def staged(self):
+        """The path ids staged and not yet committed, oldest first."""
+        return list(self._staged_order)
+
+    def _build(self, points_m, max_speed, goal_theta):
         pts = to_mm(points_m)
         if not pts:
             raise ValueError("a path needs at least one point")
@@ -227,17 +272,6 @@ class PathSender:
             raise ValueError("path needs %d chunks; at most %d" % (len(chunks), MAX_CHUNKS))
         path_id = self._next_id
         self._next_id = next_path_id(path_id)
-        if self.active is not None:
-            old = self.active
-            self._events.append(
-                PathFailed(
-                    old.path_id,
-                    "path %d was superseded by path %d before the robot accepted it"
-                    % (old.path_id, path_id),
-                    old.history,
-                    superseded=True,
-                )
-            )
         chunk_fields = []
         for i in range(len(chunks)):
             chunk_fields.append(
@@ -256,10 +290,25 @@ class PathSender:
             "goal_theta_mrad": theta,
             "flags": flags,
         }
+        return path_id, chunk_fields, commit
+
+    def _start(self, path_id, chunk_fields, commit, now, first_chunk):
+        """Path path_id goes out now (from chunk first_chunk on, then its commit)."""
+        self.discard_staged()  # a newer path for the robot: nothing staged before it goes
+        if self.active is not None:
+            old = self.active
+            self._events.append(
+                PathFailed(
+                    old.path_id,
+                    "path %d was superseded by path %d before the robot accepted it"
+                    % (old.path_id, path_id),
+                    old.history,
+                    superseded=True,
+                )
+            )
         self.active = _Transfer(path_id, chunk_fields, commit, now)
         self.last_path_id = path_id
-        self._round(0, now)
-        return path_id
+        self._round(first_chunk, now)
 
     def _round(self, first_chunk, now):
         t = self.active
@@ -376,7 +425,7 @@ class PathReceiver:
         self._events = []
         self.stats = Counters(("chunks", "stale_chunks", "oversize_chunks", "evicted_paths",
                                "accepted", "missing", "bad_checksum", "stale", "too_long",
-                               "refused"))  # fmt: skip
+                               "refused", "discarded"))  # fmt: skip
 
     def _forget(self, path_id):
         if path_id in self._pending:
@@ -447,6 +496,14 @@ class PathReceiver:
         ready = PathReady(pid, points, f["max_speed_mm_s"], f["goal_theta_mrad"], f["flags"])
         return M.PATH_STATUS_ACCEPTED, 0, ready
 
+    def discard_pending(self):
+        """Forget the chunks of every path not committed yet (paths staged ahead of a trip): after
+        a STOP only a path whose chunks came after it can be driven."""
+        if self._order:
+            self.stats.discarded += len(self._order)
+        for pid in list(self._order):
+            self._forget(pid)
+
     def handle(self, ev, now=None):
         """Process one endpoint event; True when it was PATH_CHUNK or PATH_COMMIT."""
         if isinstance(ev, PeerRestarted):
@@ -454,8 +511,7 @@ class PathReceiver:
             # can arrive any more (a new session), so the order of ids starts again too.
             self.current_path_id = None
             self._accepted = None
-            for pid in list(self._order):
-                self._forget(pid)
+            self.discard_pending()
             return False
         if not isinstance(ev, RadioMessage):
             return False

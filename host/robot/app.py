@@ -249,7 +249,9 @@ class RobotApp:
                                          "path_id": self.path_id, "reason": reason})  # fmt: skip
 
     def _drop_go(self, why, now):
-        """A STOP or a reconnect: the path is given up; only a new path from the room drives."""
+        """A STOP or a reconnect: the path is given up; only a new path from the room drives,
+        and only one whose chunks came after this (paths staged before it are forgotten)."""
+        self.paths.discard_pending()
         if self.follower.has_path:
             self.follower.stop(why)
         self._end_trip(now, why)
@@ -307,8 +309,11 @@ class RobotApp:
         # Authenticated and fresh (the endpoint refused anything else): the room is there.
         self._safety(S.RadioHeard(now))
         if self.paths.handle(ev, now):
+            go = False
             for p in self.paths.events():
-                self._path_event(p, now)
+                go = self._path_event(p, now) or go
+            if go:
+                self.tick(now)  # the base is told at once, not at the next control period
             return
         f = ev.fields
         name = ev.name
@@ -358,9 +363,11 @@ class RobotApp:
             self._log("path", "accepted", {"path_id": p.path_id, "state": "accepted",
                                            "points": len(pts)})  # fmt: skip
             self._safety(S.Go(now))
-        elif isinstance(p, PathRejected):
+            return True
+        if isinstance(p, PathRejected):
             self.counters["paths_refused"] += 1
             self._log("path", status_name(p.status), {"path_id": p.path_id, "state": "rejected"})
+        return False
 
     def board_event(self, name, fields, now):
         """A nightstand board message (or "RESET" after it restarted): NIGHTSTAND_EVENT out."""

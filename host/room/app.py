@@ -53,6 +53,10 @@ TICK_SLACK_S = 0.25  # after a long stall, the next beat is at least this far of
 ROBOT_SILENT_S = 2.0  # no ROBOT_POSE this long while a trip is under way: the link is lost
 PERSON_KNOWN = 0x01
 PERSON_IN_BED = 0x02
+TRIP_SLOT = "trip"  # the planner's keeper for a trip planned on the way ("go"); a bedside
+# point's own keeper (named for the point) holds its ready path while the person lies
+READY_START_M = 0.05  # a ready path is taken only while the robot is this near its start ...
+READY_MAX_AGE_S = 1.5  # ... and it was checked on a map at most this old
 IN_BED_EVENTS = ("in_bed", "lying", "sitting_up_started", "sitting_up_cancelled", "sat_up",
                  "lay_down", "restless", "bed_exit_imminent")  # fmt: skip
 
@@ -76,6 +80,19 @@ class SendPath:
     points: np.ndarray = field(compare=False)
     goal_theta: float
     max_speed: float
+    staged: int | None = None  # the path id it was staged under: only its commit need go out
+    ready: PlanResult | None = field(default=None, compare=False)  # a ready path: its plan
+
+
+@dataclass(frozen=True)
+class StagePath:
+    """A ready path's chunks, sent to the robot ahead (never driven until committed); the
+    gateway answers with path_staged(slot, path_id)."""
+
+    slot: str
+    points: np.ndarray = field(compare=False)
+    goal_theta: float
+    max_speed: float
 
 
 @dataclass(frozen=True)
@@ -84,6 +101,7 @@ class PlanGoal:
     start: tuple[float, float]
     goal: tuple[float, float]
     blocked: np.ndarray = field(compare=False)
+    slot: str = TRIP_SLOT
 
 
 @dataclass(frozen=True)
@@ -91,6 +109,7 @@ class PlanUpdate:
     seq: int
     position: tuple[float, float]
     blocked: np.ndarray = field(compare=False)
+    slot: str = TRIP_SLOT
 
 
 @dataclass(frozen=True)
@@ -115,6 +134,7 @@ class PlanResult:
     clearance: float = 0.0
     message: str = ""
     took_s: float = 0.0
+    slot: str = TRIP_SLOT
 
 
 @dataclass(frozen=True)
@@ -163,9 +183,21 @@ class BedClock:
         return t
 
 
+@dataclass
+class Ready:
+    """A path from where the robot stands to a bedside point, kept while the person lies."""
+
+    start: tuple[float, float]
+    result: PlanResult
+    checked_at: float  # when the map it was last checked on came
+    staged: int | None = None  # the path id its chunks went to the robot under
+
+
 class Trip:
-    def __init__(self, seq: int, target: str, place: Place, why: str) -> None:
+    def __init__(self, seq: int, target: str, place: Place, why: str,
+                 slot: str = TRIP_SLOT) -> None:  # fmt: skip
         self.seq = seq
+        self.slot = slot  # the planner's keeper that holds this trip's path
         self.target = target
         self.place = place
         self.why = why
@@ -179,8 +211,14 @@ class Trip:
 class RoomCore:
     def __init__(self, points: ServicePoints, coordinator: Coordinator, bed: BedShape,
                  fix_max_age_s: float = 1.0, revalidate_s: float = 0.5,
-                 max_speed: float = 0.3, restored: dict | None = None) -> None:  # fmt: skip
+                 max_speed: float = 0.3, restored: dict | None = None,
+                 keep_ready: bool = False) -> None:  # fmt: skip
         self.points = points
+        # While a sit-up would send the robot to the bedside: a path to each bedside point,
+        # re-validated on new maps and staged on the robot, so that a dispatch is one commit.
+        self.keep_ready = keep_ready
+        self._ready: dict[str, Ready] = {}
+        self._ready_job: tuple[int, str, float, tuple[float, float]] | None = None
         self.co = coordinator
         self.bed = bed
         self.fix_max_age_s = fix_max_age_s
@@ -309,6 +347,7 @@ class RoomCore:
                 self._log("pose_ok", "the camera sees the robot again", x=x, y=y)
                 self._act(self.co.send(RobotReport(now, "pose_ok")), now)
         self._revalidate(now)
+        self._keep_ready(now)
 
     def robot_pose(self, f: dict, now: float) -> None:
         self.robot = dict(f)
@@ -341,6 +380,7 @@ class RoomCore:
         without a path, and its ROBOT_POSE carries no path id of ours, so a trip under way would
         wait for it forever.  Held as a lost link: stopped, and planned again from the camera's
         fix as soon as the robot is heard (link_ok)."""
+        self._drop_ready()  # its staged chunks are gone with it
         if self.trip is None or self.co.state not in MOVING or self._link_lost_sent:
             return
         self._link_lost_sent = True
@@ -371,6 +411,10 @@ class RoomCore:
 
     def plan_done(self, r: PlanResult, now: float) -> None:
         self._plan_busy = False
+        if self._ready_job is not None and r.seq == self._ready_job[0]:
+            self._ready_done(r, now)
+            self._next_go(now)
+            return
         trip = self.trip
         if trip is None or r.seq != trip.seq or self.co.state not in MOVING:
             self._log("plan_dropped", "the trip it was for has changed", logging.DEBUG, seq=r.seq)
@@ -398,6 +442,12 @@ class RoomCore:
     def plan_error(self, reason: str, now: float) -> None:
         """A plan job raised (a planner bug): no path, so the trip is held and tried again."""
         self._plan_busy = False
+        if self._ready_job is not None:  # a ready path's job: it is planned afresh next time
+            self._ready.pop(self._ready_job[1], None)
+            self._ready_job = None
+            self._log("plan", f"the planner failed: {reason}", logging.ERROR, path_id=None)
+            self._next_go(now)
+            return
         self._log("plan", f"the planner failed: {reason}", logging.ERROR, path_id=None)
         if self.trip is not None and self.co.state in MOVING:
             self._act(self.co.send(RobotReport(now, "no_path")), now)
@@ -407,6 +457,18 @@ class RoomCore:
         self.bed_up = up
         if not up:
             self._log("bed_board_down", reason, logging.WARNING)
+
+    def is_ready_job(self, seq: int) -> bool:
+        """Whether plan job `seq` is for a ready path (not a trip's: nothing to show yet)."""
+        return self._ready_job is not None and self._ready_job[0] == seq
+
+    def path_staged(self, slot: str, path_id: int) -> None:
+        """The StagePath just emitted went to the robot's chunk store as `path_id`."""
+        ready = self._ready.get(slot)
+        if ready is not None:
+            ready.staged = path_id
+            self._log("ready_path", "staged on the robot: a dispatch is its commit",
+                      logging.DEBUG, slot=slot, path_id=path_id)  # fmt: skip
 
     def path_sent(self, path_id: int, now: float) -> None:
         """The SendPath just emitted went out as `path_id`."""
@@ -443,17 +505,21 @@ class RoomCore:
                 self._out.append(Command("STOP", {"reason": M.ENUMS["StopReason"][a.reason]}))
                 self._log("stop", a.reason, path_id=self.trip.path_id if self.trip else None)
                 self.trip = None
+                self._drop_ready()  # the robot forgets what was staged on a STOP
             elif a.kind == "go":
                 self._pending_go = (a.target, a.side, a.reason)
                 self._next_go(now)
 
     def _next_go(self, now: float) -> None:
-        """Start the plan for the latest "go", once the worker is free and the robot is seen."""
-        if self._pending_go is None or self._plan_busy:
+        """Start the plan for the latest "go", once the worker is free and the robot is seen; or
+        send the ready path to the bedside point, which needs no plan."""
+        if self._pending_go is None:
             return
         target, side, why = self._pending_go
         if self.co.state not in MOVING:
             self._pending_go = None
+            return
+        if self._go_ready(target, side, why, now) or self._plan_busy:
             return
         here = self._fresh_fix(now)
         if here is None or self.blocked is None:
@@ -469,8 +535,104 @@ class RoomCore:
         self.trip = Trip(self._seq, target, choice.place, f"{why}; {choice.reason}")
         self.trip.last_check = self.trip.started = now
         self._plan_busy = True
+        self._drop_ready()
         self._out.append(PlanGoal(self._seq, here, (choice.place.x, choice.place.y),
                                   self.blocked))  # fmt: skip
+
+    # -- ready paths to the bedside ---------------------------------------------------------------
+    def _drop_ready(self) -> None:
+        """Forget the ready paths (a trip, a STOP, a restart of the robot): planned afresh, and
+        staged again, the next time a sit-up would send the robot."""
+        self._ready.clear()
+
+    def _go_ready(self, target: str, side: str, why: str, now: float) -> bool:
+        """Send the ready path for this "go", if there is one that still holds: the robot has
+        not moved from its start and it was checked on a recent map (and no job on its keeper is
+        out).  The trip then keeps that keeper: its path is the one the robot follows."""
+        here = self._fresh_fix(now)
+        if target != BEDSIDE or here is None:
+            return False
+        choice = self.points.choose(target, side, here)
+        name = choice.place.name
+        ready = self._ready.get(name)
+        if ready is None or not ready.result.found or now - ready.checked_at > READY_MAX_AGE_S:
+            return False
+        if math.dist(ready.start, here) > READY_START_M:
+            return False
+        if self._plan_busy and self._ready_job is not None and self._ready_job[1] == name:
+            return False  # its keeper is being worked on: wait for that job
+        self._pending_go = None
+        self._seq += 1
+        r = ready.result
+        self.trip = Trip(self._seq, target, choice.place, f"{why}; {choice.reason}", slot=name)
+        self.trip.last_check = self.trip.started = now
+        self.trip.path_length = r.length
+        self._drop_ready()
+        plan = PlanResult(self._seq, "goal", True, True, "ready", r.points, r.length,
+                          r.clearance, "", 0.0, name)  # fmt: skip
+        self._out.append(SendPath(self.trip.seq, r.points, choice.place.theta, self.max_speed,
+                                  staged=ready.staged, ready=plan))  # fmt: skip
+        age = round(now - ready.checked_at, 3)
+        self._plan_info = (plan, "plan")
+        self.trip.why += f"; its ready path (checked {age:g} s ago)"
+        return True
+
+    def _keep_ready(self, now: float) -> None:
+        """While a sit-up would send the robot to the bedside: one job at a time keeps a path
+        to each bedside point from where the robot stands, checked on the newest map."""
+        if not self.keep_ready or self._plan_busy or self._pending_go is not None:
+            return
+        if self.trip is not None or self.co.state in MOVING or not self.co.wants_bedside():
+            return
+        here = self._fresh_fix(now)
+        if here is None or self.blocked is None:
+            return
+        due = []
+        for place in (self.points.left, self.points.right):
+            ready = self._ready.get(place.name)
+            if ready is None or math.dist(ready.start, here) > READY_START_M:
+                due.append((-math.inf, place, None))
+            elif now - ready.checked_at >= self.revalidate_s:
+                due.append((ready.checked_at, place, ready))
+        if not due:
+            return
+        _, place, ready = min(due, key=lambda d: d[0])
+        self._seq += 1
+        self._ready_job = (self._seq, place.name, now, here)
+        self._plan_busy = True
+        if ready is None or not ready.result.found:
+            self._out.append(PlanGoal(self._seq, here, (place.x, place.y), self.blocked,
+                                      slot=place.name))  # fmt: skip
+        else:
+            self._out.append(PlanUpdate(self._seq, here, self.blocked, slot=place.name))
+
+    def _ready_done(self, r: PlanResult, now: float) -> None:
+        seq, name, issued, here = self._ready_job
+        self._ready_job = None
+        dispatching = self._pending_go is not None  # a "go" came while it was out: it may use it
+        if self.trip is not None or not (dispatching or self.co.wants_bedside()):
+            self._ready.pop(name, None)  # its keeper may now differ from the entry: afresh
+            return
+        old = self._ready.get(name)
+        if old is not None and r.kind == "update" and not r.changed:
+            old.checked_at = issued
+            old.result = r
+            return
+        self._ready[name] = Ready(here, r, issued)
+        if not r.found:
+            self._log("ready_path", r.message or "no path", logging.DEBUG, slot=name)
+            return
+        self._log("ready_path", "planned" if old is None else r.reason, slot=name,
+                  length_m=round(r.length, 3), took_s=round(r.took_s, 4))  # fmt: skip
+        if dispatching:
+            return  # sent in a moment, whole
+        # Staged again, every one: the robot keeps the newest few, so none is pushed out.
+        for place in (self.points.left, self.points.right):
+            ready = self._ready.get(place.name)
+            if ready is not None and ready.result.found:
+                ready.staged = None
+                self._out.append(StagePath(place.name, ready.result.points, place.theta,
+                                           self.max_speed))  # fmt: skip
 
     def _revalidate(self, now: float) -> None:
         trip = self.trip
@@ -483,7 +645,7 @@ class RoomCore:
             return
         trip.last_check = now
         self._plan_busy = True
-        self._out.append(PlanUpdate(trip.seq, here, self.blocked))
+        self._out.append(PlanUpdate(trip.seq, here, self.blocked, slot=trip.slot))
 
     def _check_link(self, now: float) -> None:
         if self.trip is None or self.co.state not in MOVING or self._link_lost_sent:

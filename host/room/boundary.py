@@ -33,7 +33,16 @@ from typing import Any
 import numpy as np
 
 from host.pose.events import BedEvent
-from host.room.app import Command, Log, PlanGoal, PlanResult, PlanUpdate, Send, SendPath
+from host.room.app import (
+    Command,
+    Log,
+    PlanGoal,
+    PlanResult,
+    PlanUpdate,
+    Send,
+    SendPath,
+    StagePath,
+)
 
 
 class BoundaryError(ValueError):
@@ -46,7 +55,7 @@ class BoundaryError(ValueError):
 
 DATACLASSES: dict[str, type] = {
     c.__name__: c
-    for c in (BedEvent, PlanResult, Send, Command, SendPath, PlanGoal, PlanUpdate, Log)
+    for c in (BedEvent, PlanResult, Send, Command, SendPath, StagePath, PlanGoal, PlanUpdate, Log)
 }
 _TAGS = ("$tuple", "$float", "$bytes", "$ndarray", "$scalar", "$dataclass", "$dict")
 

@@ -297,6 +297,11 @@ class Coordinator:
 
     # -- internals --------------------------------------------------------------------------------
 
+    def wants_bedside(self) -> bool:
+        """Whether a sit-up now would send the nightstand to the person (the room keeps paths
+        to the bedside ready while it would)."""
+        return self._wants_bedside()
+
     def _wants_bedside(self) -> bool:
         """Whether a sit-up now should send the nightstand to the person."""
         return self.state in (AT_BASE, TO_BASE) or (self.state == STOPPED and not self.target)

@@ -53,6 +53,7 @@ from host.radio.state_file import StateFile
 from host.reactor import NOW
 from host.room import extras, install
 from host.room.app import (
+    TRIP_SLOT,
     BedClock,
     BedShape,
     Command,
@@ -63,6 +64,7 @@ from host.room.app import (
     RoomCore,
     Send,
     SendPath,
+    StagePath,
 )
 from host.room.coordinator import Coordinator
 from host.room.service_point import ServicePoints
@@ -94,24 +96,42 @@ class RoomGatewayError(StateError):
 
 
 class PlanWorker:
-    """The plans, on a worker thread: the keeper is touched by one job at a time (RoomCore has
-    one plan out at a time), never by the loop."""
+    """The plans, on a worker thread: the keepers are touched by one job at a time (RoomCore has
+    one plan out at a time), never by the loop.  One keeper per slot: the trip's, and one per
+    bedside point for its ready path (RoomCore.keep_ready)."""
 
     def __init__(self, keeper: PathKeeper) -> None:
-        self.keeper = keeper
+        self.keeper = keeper  # the trip's
+        self.keepers = {TRIP_SLOT: keeper}
+
+    def _keeper(self, slot: str) -> PathKeeper:
+        k = self.keepers.get(slot)
+        if k is None:
+            t = self.keeper
+            k = self.keepers[slot] = PathKeeper(t.frame, t.robot_radius, t.margin, t.switch_gain)
+        return k
 
     def run(self, req: PlanGoal | PlanUpdate) -> PlanResult:
         t0 = time.perf_counter()
+        keeper = self._keeper(req.slot)
         if isinstance(req, PlanGoal):
-            self.keeper.set_map(req.blocked)
-            u = self.keeper.set_goal(req.start, req.goal)
+            if (
+                req.slot != TRIP_SLOT
+                and keeper.planner is not None
+                and (keeper.planner.blocked.shape == np.shape(req.blocked))
+            ):
+                keeper.planner.update(req.blocked)  # a ready path's map: patched, not rebuilt
+            else:
+                keeper.set_map(req.blocked)
+            u = keeper.set_goal(req.start, req.goal)
             kind = "goal"
         else:
-            u = self.keeper.update(req.blocked, req.position)
+            u = keeper.update(req.blocked, req.position)
             kind = "update"
         p = u.path
         return PlanResult(req.seq, kind, p.found, u.changed, u.reason, p.points, p.length,
-                          p.clearance, p.message, time.perf_counter() - t0)  # fmt: skip
+                          p.clearance, p.message, time.perf_counter() - t0,
+                          req.slot)  # fmt: skip
 
 
 class RoomGateway:
@@ -223,11 +243,26 @@ class RoomGateway:
                     self.ep.send(o.name, o.fields)
                     sent = True
                 elif isinstance(o, Command):
+                    if o.name == "STOP":
+                        self.paths.discard_staged()  # the robot forgets them on the STOP too
                     self.ep.command(o.name, o.fields, now)
+                    sent = True
+                elif isinstance(o, StagePath):
+                    pts = [(float(x), float(y)) for x, y in o.points]
+                    pid = self.paths.stage(pts, now, max_speed=o.max_speed,
+                                           goal_theta=o.goal_theta)  # fmt: skip
+                    self.svc.write_later(PATHS_FILE, {"last_path_id": pid})
+                    self.core.path_staged(o.slot, pid)
                     sent = True
                 elif isinstance(o, SendPath):
                     pts = [(float(x), float(y)) for x, y in o.points]
-                    pid = self.paths.send(pts, now, max_speed=o.max_speed, goal_theta=o.goal_theta)
+                    # a staged path: its commit alone (None: superseded meanwhile, sent whole)
+                    pid = None if o.staged is None else self.paths.commit(o.staged, now)
+                    if o.ready is not None:
+                        self.taps.call("plan", o.ready, now)
+                    if pid is None:
+                        pid = self.paths.send(pts, now, max_speed=o.max_speed,
+                                              goal_theta=o.goal_theta)  # fmt: skip
                     self.svc.write_later(PATHS_FILE, {"last_path_id": pid})
                     self.core.path_sent(pid, now)
                     sent = True
@@ -254,7 +289,8 @@ class RoomGateway:
     def _planned(self, r: PlanResult) -> None:
         self.plan_jobs += 1
         self.plan_max_s = max(self.plan_max_s, r.took_s)
-        self.taps.call("plan", r, self.clock())
+        if not self.core.is_ready_job(r.seq):  # a ready path is shown once it is sent
+            self.taps.call("plan", r, self.clock())
         self.core.plan_done(r, self.clock())
         self._flush()
 
@@ -509,7 +545,8 @@ def make_core(s: Any, restored: dict | None) -> RoomCore:
                      dispatch_on_onset=m.dispatch_on_onset,
                      onset_confidence=m.onset_confidence, confirm_s=m.confirm_s)  # fmt: skip
     return RoomCore(ServicePoints.from_settings(s), co, bed_shape(s), s.camera.fix_max_age_s,
-                    s.planning.revalidate_s, s.planning.max_speed_mps, restored)  # fmt: skip
+                    s.planning.revalidate_s, s.planning.max_speed_mps, restored,
+                    keep_ready=True)  # fmt: skip
 
 
 def _bed_corners(b: BedShape) -> list[tuple[float, float]]:

@@ -154,7 +154,8 @@ class ViewTap(ThreadedTap):
     def plan(self, result: Any, now: float) -> None:
         roadmap = None
         if result.kind == "goal" or result.changed:  # a new path: the roadmap it was found on
-            roadmap = roadmap_segments(self.gateway.planner.keeper)
+            planner = self.gateway.planner  # the keeper of its slot (a ready path has its own)
+            roadmap = roadmap_segments(planner.keepers.get(result.slot, planner.keeper))
         self.put("plan", (result, now, roadmap))
 
     def decision(self, log: Any, now: float) -> None:

@@ -27,7 +27,7 @@ from host import logs
 
 # The RoomCore methods that are its inputs: what a replay feeds a fresh core, in this order.
 CORE_INPUTS = ("start", "tick", "bed_event", "camera", "robot_pose", "nightstand", "plan_done",
-               "plan_error", "bed_link", "path_sent", "request",
+               "plan_error", "bed_link", "path_sent", "path_staged", "request",
                "robot_restarted")  # fmt: skip
 
 
