@@ -179,9 +179,19 @@ def _holds_the_papers_sequence(summary: dict, text: str) -> None:
 
 
 @pytest.mark.timeout(300)
-def test_demo_runs_the_papers_sequence(tmp_path: Path) -> None:
+def test_demo_runs_the_papers_sequence(tmp_path: Path, held) -> None:
     summary, text = _run_demo(tmp_path)
     _holds_the_papers_sequence(summary, text)
+    # Dispatched on the onset with the path kept ready while the person lay: nothing planned
+    # then, and the base moving soon after the bed's event (generous bounds: a loaded machine;
+    # tests/test_e2e_runs.py holds the median of five runs to the 1.5 s).
+    first = next(e for e in summary["events"] if e["source"] == "room" and e["event"] == "plan")
+    assert "ready path" in first["reason"] and first["took_s"] == 0.0, first
+    steps = summary["dispatch_steps_s"]
+    held("paper run: sit-up onset -> base moving", summary["sat_up_onset_to_dispatch_s"], "<=",
+         2.5, "s")  # fmt: skip
+    held("paper run: onset event -> base moving", steps["moving"] - steps["onset_event"], "<=",
+         1.0, "s")  # fmt: skip
     # The nightstand's door and tray, relayed by the robot gateway.
     assert any(e["source"] == "robot" and e["event"] == "nightstand" for e in summary["events"])
 

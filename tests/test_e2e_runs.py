@@ -106,8 +106,15 @@ def test_the_paper_sequence_five_times(tmp_path, held):
     held("paper runs: collisions", sum(r["collisions"] for r in runs), "==", 0)
     held("paper runs: closest to anything (m)", min(r["min_clearance_m"] for r in runs), ">=",
          MARGIN_M, "m")  # fmt: skip
-    key = "onset_to_moving_s" if "onset_to_moving_s" in runs[0] else "sat_up_onset_to_dispatch_s"
-    held(f"paper runs: {key} median", statistics.median(r[key] for r in runs), "<=", 1.5, "s")
+    onset = [r["sat_up_onset_to_dispatch_s"] for r in runs]
+    print(f"sit-up onset -> base moving: median {statistics.median(onset):.2f} s, "
+          f"{min(onset):.2f}-{max(onset):.2f} s")  # fmt: skip
+    held("paper runs: sit-up onset -> base moving, median", statistics.median(onset), "<=", 1.5,
+         "s")  # fmt: skip
+    # what follows the bed's onset event: a ready, staged path committed, the base told at once
+    after = [r["dispatch_steps_s"]["moving"] - r["dispatch_steps_s"]["onset_event"] for r in runs]
+    held("paper runs: onset event -> base moving, median", statistics.median(after), "<=", 0.5,
+         "s")  # fmt: skip
 
 
 @pytest.mark.slow

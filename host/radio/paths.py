@@ -16,6 +16,12 @@ commit with PATH_STATUS:
   TOO_LONG       more points than the robot holds (max_points).
   REFUSED        an impossible commit (no points, more chunks than points).
 
+Staged paths: the room may send a path's chunks ahead (PathSender.stage: the ready path to a
+bedside point while the person lies) and later only its commit (PathSender.commit), so that a
+dispatch is one frame.  The robot keeps them as it keeps any chunks not committed yet: nothing is
+driven before its commit; a STOP (PathReceiver.discard_pending), a newer accepted path or a
+restart of either side forgets them, and a commit that finds a chunk missing gets it sent again.
+
 Safety: the robot never hands out a path it did not get whole and intact; a newer path_id
 supersedes an older one on both sides.  Path ids are u16 compared in serial-number arithmetic
 (RFC 1982), so they may wrap; 0 is never used ("no path" in ROBOT_POSE).

@@ -238,7 +238,12 @@ class RoomGateway:
             out = self.core.drain()
             if not out:
                 break
-            for o in out:
+            urgent = False  # a command or a path: on the radio before the log lines are written
+            # the log lines last (a stable sort: their order is kept)
+            for o in sorted(out, key=lambda o: isinstance(o, Log)):
+                if urgent and isinstance(o, Log):
+                    urgent = False
+                    self.radio.write(self.ep.poll(now))
                 if isinstance(o, Send):
                     self.ep.send(o.name, o.fields)
                     sent = True
@@ -246,7 +251,7 @@ class RoomGateway:
                     if o.name == "STOP":
                         self.paths.discard_staged()  # the robot forgets them on the STOP too
                     self.ep.command(o.name, o.fields, now)
-                    sent = True
+                    sent = urgent = True
                 elif isinstance(o, StagePath):
                     pts = [(float(x), float(y)) for x, y in o.points]
                     pid = self.paths.stage(pts, now, max_speed=o.max_speed,
@@ -265,7 +270,7 @@ class RoomGateway:
                                               goal_theta=o.goal_theta)  # fmt: skip
                     self.svc.write_later(PATHS_FILE, {"last_path_id": pid})
                     self.core.path_sent(pid, now)
-                    sent = True
+                    sent = urgent = True
                 elif isinstance(o, PlanGoal):
                     self.reactor.run_in_thread(self.planner.run, o, on_done=self._planned,
                                                on_error=self._plan_failed, name="plan")  # fmt: skip
