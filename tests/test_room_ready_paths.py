@@ -60,19 +60,29 @@ def test_the_onset_sends_the_staged_ready_path_and_plans_nothing() -> None:
         ready = w.keepers[place.name].path  # what the keeper of that point holds
         c.bed_event(BedEvent("sitting_up_started", t, 0.9, "lying", side), t)
         out = c.drain()
-        assert not kinds(out, PlanGoal) and not kinds(out, PlanUpdate)
+        assert not kinds(out, PlanUpdate)
         (send,) = kinds(out, SendPath)
         assert send.staged == ids[place.name] and send.goal_theta == place.theta
         assert np.array_equal(send.points, ready.points) and send.points[0].tolist() == [0.5, 0.5]
+        # after it, on the worker: the trip's keeper built on this map, keeping that path
+        (adopt,) = kinds(out, PlanGoal)
+        assert out.index(adopt) > out.index(send) and adopt.slot == TRIP_SLOT
+        assert np.array_equal(adopt.keep.points, ready.points)
         c.path_sent(ids[place.name], t)
         (plan,) = [o for o in c.drain() if isinstance(o, Log) and o.event == "plan"]
         assert plan.fields["took_s"] == 0.0 and "ready path" in plan.reason
         assert plan.fields["target"] == place.name
-        # the trip keeps that point's keeper: the path the robot follows is the one re-validated
-        assert c.trip.slot == place.name
+        r = w.run(adopt)
+        assert r.kind == "adopt" and not r.changed and r.took_s < 5.0
+        assert np.array_equal(w.keepers[TRIP_SLOT].path.points, ready.points)
+        c.plan_done(r, t + 0.1)
+        assert not kinds(c.drain(), SendPath)  # nothing new for the robot
+        # the next map re-validates the path the robot follows, on the trip's keeper
         out = see(c, t + 0.6, xy=(0.55, 0.55))
         (update,) = kinds(out, PlanUpdate)
-        assert update.slot == place.name and not kinds(out, StagePath)
+        assert update.slot == TRIP_SLOT and not kinds(out, StagePath)
+        assert w.keepers[TRIP_SLOT].goal == (place.x, place.y)
+        assert not kinds(work(c, w, out, t + 0.6), SendPath)  # kept: clear and not shorter
 
 
 def test_a_ready_path_is_rechecked_on_new_maps_and_staged_again_when_it_changes() -> None:
@@ -129,12 +139,15 @@ def test_no_ready_paths_while_a_sit_up_would_not_send_the_robot() -> None:
     c, w = ready_core()
     ids, t = lying_with_both_ready(c, w)
     c.bed_event(BedEvent("sitting_up_started", t, 0.9, "lying", "left"), t)
-    c.drain()
+    out = c.drain()
     c.path_sent(ids[LEFT.name], t)
-    c.drain()
-    # on the way (and at the bedside): the maps re-validate the trip's path only
+    work(c, w, out + c.drain(), t)  # the trip's keeper takes the ready path
+    # on the way: the maps re-validate the trip's path only
+    updates = 0
     for k in range(1, 4):
         out = see(c, t + 0.6 * k, xy=(0.5 + 0.05 * k, 0.5 + 0.05 * k))
-        assert all(j.slot == LEFT.name for j in kinds(out, PlanUpdate))
+        assert all(j.slot == TRIP_SLOT for j in kinds(out, PlanUpdate))
         assert not kinds(out, PlanGoal) and not kinds(out, StagePath)
+        updates += len(kinds(out, PlanUpdate))
         work(c, w, out, t + 0.6 * k)
+    assert updates == 3

@@ -67,6 +67,13 @@ class PathKeeper:
         self.path = self.planner.plan(start, goal)
         return Update(self.path, True, "new goal" if self.path.found else "no path")
 
+    def adopt(self, goal: tuple[float, float], path: MetricPath) -> Update:
+        """Keep `path` (planned by another keeper, to `goal`) as this one's current path: from
+        now on it is what update() re-validates."""
+        assert self.planner is not None, "set_map first"
+        self.goal, self.path = goal, path
+        return Update(path, False, "kept")
+
     def update(self, blocked: np.ndarray, position: tuple[float, float] | None = None) -> Update:
         """A new obstacle map; `position` is where the robot is now (default: the path's start).
 

@@ -102,6 +102,8 @@ class PlanGoal:
     goal: tuple[float, float]
     blocked: np.ndarray = field(compare=False)
     slot: str = TRIP_SLOT
+    # a ready path the trip set off on: the keeper is built on this map and keeps it, unplanned
+    keep: PlanResult | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -125,7 +127,7 @@ class PlanResult:
     """What a worker made of a PlanGoal / PlanUpdate (see host/room/gateway.py)."""
 
     seq: int
-    kind: str  # "goal" or "update"
+    kind: str  # "goal", "update" or "adopt" (a PlanGoal that keeps a ready path)
     found: bool
     changed: bool
     reason: str  # PathKeeper's: "new goal", "kept", "blocked", "shorter", "no path"
@@ -198,6 +200,7 @@ class Trip:
                  slot: str = TRIP_SLOT) -> None:  # fmt: skip
         self.seq = seq
         self.slot = slot  # the planner's keeper that holds this trip's path
+        self.adopting: PlanResult | None = None  # a ready path its keeper has yet to take
         self.target = target
         self.place = place
         self.why = why
@@ -414,10 +417,13 @@ class RoomCore:
         if self._ready_job is not None and r.seq == self._ready_job[0]:
             self._ready_done(r, now)
             self._next_go(now)
+            self._adopt(now)
             return
         trip = self.trip
         if trip is None or r.seq != trip.seq or self.co.state not in MOVING:
             self._log("plan_dropped", "the trip it was for has changed", logging.DEBUG, seq=r.seq)
+        elif r.kind == "adopt":
+            trip.adopting = None  # its keeper holds the path the robot follows: re-validated
         elif r.kind == "goal":
             if r.found:
                 self._out.append(SendPath(trip.seq, r.points, trip.place.theta, self.max_speed))
@@ -564,7 +570,7 @@ class RoomCore:
         self._pending_go = None
         self._seq += 1
         r = ready.result
-        self.trip = Trip(self._seq, target, choice.place, f"{why}; {choice.reason}", slot=name)
+        self.trip = Trip(self._seq, target, choice.place, f"{why}; {choice.reason}")
         self.trip.last_check = self.trip.started = now
         self.trip.path_length = r.length
         self._drop_ready()
@@ -575,7 +581,21 @@ class RoomCore:
         age = round(now - ready.checked_at, 3)
         self._plan_info = (plan, "plan")
         self.trip.why += f"; its ready path (checked {age:g} s ago)"
+        # The trip's own keeper is built on the map of now and takes that path (as a plan on
+        # the way would have left it): after the commit, on the worker, planning nothing.
+        self.trip.adopting = plan
+        self._adopt(now)
         return True
+
+    def _adopt(self, now: float) -> None:
+        trip = self.trip
+        if trip is None or trip.adopting is None or self._plan_busy or self.blocked is None:
+            return
+        here = self._fresh_fix(now) or trip.adopting.points[0]
+        self._plan_busy = True
+        self._out.append(PlanGoal(trip.seq, (float(here[0]), float(here[1])),
+                                  (trip.place.x, trip.place.y), self.blocked,
+                                  keep=trip.adopting))  # fmt: skip
 
     def _keep_ready(self, now: float) -> None:
         """While a sit-up would send the robot to the bedside: one job at a time keeps a path
@@ -636,6 +656,9 @@ class RoomCore:
 
     def _revalidate(self, now: float) -> None:
         trip = self.trip
+        if trip is not None and trip.adopting is not None:
+            self._adopt(now)  # its keeper first takes the ready path
+            return
         if trip is None or trip.path_id is None or self._plan_busy or self.blocked is None:
             return
         if self.co.state not in MOVING or now - trip.last_check < self.revalidate_s:

@@ -34,6 +34,7 @@ from host.boards.session import READY, StateChanged, Telemetry
 from host.gateway.service import Service
 from host.planning.dynamic import PathKeeper
 from host.planning.grid import GridFrame
+from host.planning.metric import MetricPath
 from host.pose.tracker import BedTracker
 from host.radio.endpoint import (
     ROBOT_LINK_ID,
@@ -114,7 +115,13 @@ class PlanWorker:
     def run(self, req: PlanGoal | PlanUpdate) -> PlanResult:
         t0 = time.perf_counter()
         keeper = self._keeper(req.slot)
-        if isinstance(req, PlanGoal):
+        if isinstance(req, PlanGoal) and req.keep is not None:
+            keeper.set_map(req.blocked)
+            k = req.keep
+            u = keeper.adopt(req.goal, MetricPath(True, np.asarray(k.points, float), k.length,
+                                                  k.clearance))  # fmt: skip
+            kind = "adopt"
+        elif isinstance(req, PlanGoal):
             if (
                 req.slot != TRIP_SLOT
                 and keeper.planner is not None
