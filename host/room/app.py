@@ -53,8 +53,8 @@ TICK_SLACK_S = 0.25  # after a long stall, the next beat is at least this far of
 ROBOT_SILENT_S = 2.0  # no ROBOT_POSE this long while a trip is under way: the link is lost
 PERSON_KNOWN = 0x01
 PERSON_IN_BED = 0x02
-TRIP_SLOT = "trip"  # the planner's keeper for a trip planned on the way ("go"); a bedside
-# point's own keeper (named for the point) holds its ready path while the person lies
+TRIP_SLOT = "trip"  # the planner's keeper for the trip (planned, or set off on a ready path); a
+# bedside point's own keeper (named for the point) holds its ready path while the person lies
 READY_START_M = 0.05  # a ready path is taken only while the robot is this near its start ...
 READY_MAX_AGE_S = 1.5  # ... and it was checked on a map at most this old
 IN_BED_EVENTS = ("in_bed", "lying", "sitting_up_started", "sitting_up_cancelled", "sat_up",
@@ -196,10 +196,8 @@ class Ready:
 
 
 class Trip:
-    def __init__(self, seq: int, target: str, place: Place, why: str,
-                 slot: str = TRIP_SLOT) -> None:  # fmt: skip
+    def __init__(self, seq: int, target: str, place: Place, why: str) -> None:
         self.seq = seq
-        self.slot = slot  # the planner's keeper that holds this trip's path
         self.adopting: PlanResult | None = None  # a ready path its keeper has yet to take
         self.target = target
         self.place = place
@@ -554,7 +552,8 @@ class RoomCore:
     def _go_ready(self, target: str, side: str, why: str, now: float) -> bool:
         """Send the ready path for this "go", if there is one that still holds: the robot has
         not moved from its start and it was checked on a recent map (and no job on its keeper is
-        out).  The trip then keeps that keeper: its path is the one the robot follows."""
+        out).  Then the trip's keeper takes that path (_adopt): it is what the maps re-validate
+        from then on."""
         here = self._fresh_fix(now)
         if target != BEDSIDE or here is None:
             return False
@@ -588,6 +587,8 @@ class RoomCore:
         return True
 
     def _adopt(self, now: float) -> None:
+        """The trip's keeper built on the newest map, keeping the ready path the trip set off on
+        (a job like a plan's, once the worker is free)."""
         trip = self.trip
         if trip is None or trip.adopting is None or self._plan_busy or self.blocked is None:
             return
@@ -668,7 +669,7 @@ class RoomCore:
             return
         trip.last_check = now
         self._plan_busy = True
-        self._out.append(PlanUpdate(trip.seq, here, self.blocked, slot=trip.slot))
+        self._out.append(PlanUpdate(trip.seq, here, self.blocked))
 
     def _check_link(self, now: float) -> None:
         if self.trip is None or self.co.state not in MOVING or self._link_lost_sent:
