@@ -8,14 +8,21 @@ Inputs, each with the time `now` (the room's monotonic clock):
   the obstacle grid, the person's sighting;
 - `robot_pose(fields, now)`, `nightstand(fields, now)`: the robot's radio messages;
   `robot_restarted(now)`: the robot gateway came back from a new boot (its path is gone);
-- `plan_done(result, now)`, `path_sent(path_id, now)`: what the worker planned, and the id the
-  path went out under;
+- `plan_done(result, now)`, `path_sent(path_id, now)`, `path_staged(slot, path_id)`: what the
+  worker planned, and the id a path went out (or was staged) under;
 - `tick(now)`: time passes (heartbeats, PERSON, the coordinator's clocks).
 
-Outputs (`drain()`): `Send` (telemetry), `Command` (STOP), `SendPath`, `PlanGoal` / `PlanUpdate`
-(work for a worker thread: a plan never runs on the loop) and `Log` events.  One plan job is out
-at a time; a map that arrives meanwhile waits for the next revalidation, and a result for a trip
-that has since changed (`seq`) is dropped.  Nothing here reads a clock or touches a port.
+Outputs (`drain()`): `Send` (telemetry), `Command` (STOP), `SendPath`, `StagePath`, `PlanGoal` /
+`PlanUpdate` (work for a worker thread: a plan never runs on the loop) and `Log` events.  One plan
+job is out at a time; a map that arrives meanwhile waits for the next revalidation, and a result
+for a trip that has since changed (`seq`) is dropped.  Nothing here reads a clock or touches a port.
+
+Ready paths (`keep_ready`, the gateway's way): while a sit-up would send the robot to the
+bedside, a path from where it stands to each bedside point is kept on a keeper of its own (the
+worker's slots), re-validated on new maps every `revalidate_s`, and its chunks staged on the
+robot.  A bedside "go" then sends that path's commit alone, planning nothing, if the robot is
+still at its start and it was checked on a recent map; the trip's own keeper then takes it on
+the map of the moment.  A trip, a STOP or a restart of the robot drops them.
 """
 
 from __future__ import annotations
