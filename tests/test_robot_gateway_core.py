@@ -338,10 +338,10 @@ def test_a_staged_path_is_never_driven_until_its_commit_and_then_at_once() -> No
     r.run(2.0)
     assert r.app.velocity == (0, 0) and not r.app.follower.has_path and r.app.path_id == 0
     r.radio("PATH_COMMIT", commit, True)
-    # told at once, in the commit's own call (no control period waited for), at the full turn
-    # rate (the base ramps it up): a trip from standstill starts turning straight away
+    # told at once, in the commit's own call (no control period waited for): it turns towards
+    # the path on the spot
     assert _statuses(r, 1) == [r.M.PATH_STATUS_ACCEPTED]
-    assert r.app.velocity[0] == 0 and r.app.velocity[1] == 60, r.app.velocity
+    assert r.app.velocity[0] == 0 and r.app.velocity[1] > 0, r.app.velocity
     r.run(3.0)
     assert r.app.velocity[0] > 0 and r.y > 0.1  # turned, and on its way along the path
 

@@ -18,10 +18,7 @@ gets there); v and w then change by at most max_accel / max_w_accel per second. 
 that leaves more than REALIGN_RAD (20 deg) off the robot's heading is not swept into at speed (a
 replan round a chair pushed into the way turns away from where the robot was going, and an arc
 from full speed carried it on towards the chair, to within a centimetre): the robot brakes (at
-`brake`, the base's stop deceleration), turns towards the path on the spot, then goes (a trip
-from standstill, the follower idle or arrived, starts that turn at once at its full rate: the
-base ramps it up by its own rotational acceleration, a second ramp here only started it later).
-Within
+`brake`, the base's stop deceleration), turns towards the path on the spot, then goes.  Within
 `goal_tol_m` of the goal, once the goal is abeam or behind (or within half the tolerance), the
 position is reached; then, if there is a goal heading, the robot turns (TURNING)
 on the spot until within `heading_tol_rad`, and the state is ARRIVED.  An overshoot of the goal
@@ -192,7 +189,6 @@ class PathFollower:
         self._goal_heading = None
         self._fresh = False  # the path has not met the robot's pose yet
         self._realign = False
-        self._from_rest = False
         self._seg = 0
         self._s = 0.0
         self._v = 0.0  # last command, for the ramps
@@ -227,9 +223,6 @@ class PathFollower:
         self._goal_heading = None if goal_heading is None else wrap_angle(goal_heading)
         self._fresh = True
         self._realign = True  # until the heading first agrees with the new path
-        # done or never started, no command out: standing still, so the first turn on the spot
-        # need not ramp up (after a stop the base may still be braking: that one ramps)
-        self._from_rest = self.state in (IDLE, ARRIVED) and self._v == 0.0 and self._w == 0.0
         self._seg = 0
         self._s = 0.0
         self._go(SET_PATH, "")
@@ -412,12 +405,6 @@ class PathFollower:
             v_t = 0.0
             w_t = _clip(self.turn_gain * alpha, self.max_w) if abs(self._v) < self.creep_v else 0.0
             self._v = _ramp(self._v, 0.0, self.brake, dt)
-            if self._from_rest and w_t != 0.0:
-                # A trip that starts from standstill turns at once: the base ramps the turn at
-                # its own rotational acceleration, a second ramp here only starts it later.
-                self._from_rest = False
-                self._w = w_t
-                return (self._v, self._w)
         elif abs(alpha) > self.rotate_in_place_rad:
             v_t = 0.0
             w_t = _clip(self.turn_gain * alpha, self.max_w)
