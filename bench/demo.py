@@ -20,6 +20,7 @@ from bench import results
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = {"paper": "demo", "chair": "chair"}  # figure prefix -> scenario
+PAPER_RUNS = 3  # the sit-up latency over a few runs: one run's is one sample of a noisy figure
 TIMEOUT_S = 900  # the demo says about 90 s; a loaded 2-core machine takes several times that
 
 
@@ -52,8 +53,14 @@ def timings(s: dict) -> dict[str, float]:
     plans = [e for e in s["events"] if e.get("event") == "plan"]
     obstacle = [e["t"] for e in s["events"] if e.get("event") == "obstacle"]
     replans = [e for e in s["events"] if e.get("event") == "replan"]
+    steps = s.get("dispatch_steps_s") or {}
+    ev, moving, accepted = (steps.get(k) for k in ("onset_event", "moving", "path_accepted"))
     out = {
         "bed_onset_report_s": bed[0]["t"] - onset if bed else nan,
+        # from the bed's sitting_up_started to the base moving, and to the robot accepting the
+        # path (all of it on the gateways' side of the onset event)
+        "event_to_moving_s": moving - ev if ev is not None and moving is not None else nan,
+        "event_to_accepted_s": accepted - ev if ev is not None and accepted is not None else nan,
         "plan_s": nan if not plans or plans[0].get("took_s") is None else plans[0]["took_s"],
     }
     if obstacle:
@@ -96,7 +103,29 @@ def report(prefix: str, s: dict) -> None:
              if "replan_after_obstacle_s" in t else ""))  # fmt: skip
 
 
+def spread(summaries: list[dict]) -> None:
+    """The paper run's sit-up latencies over PAPER_RUNS runs: median, lowest and highest."""
+    for key in ("onset_to_dispatch_s", "event_to_moving_s"):
+        vals = []
+        for s in summaries:
+            v = s["sat_up_onset_to_dispatch_s"] if key == "onset_to_dispatch_s" else (
+                timings(s)["event_to_moving_s"])  # fmt: skip
+            if v == v:
+                vals.append(v)
+        if not vals:
+            continue
+        vals.sort()
+        label = f"{len(vals)} runs of make demo"
+        results.figure(f"demo.paper_{key}_median", vals[len(vals) // 2], "s", label=label)
+        results.figure(f"demo.paper_{key}_min", vals[0], "s", label=label)
+        results.figure(f"demo.paper_{key}_max", vals[-1], "s", label=label)
+        print(f"demo paper, {label}: {key} median {vals[len(vals) // 2]:.2f} s, "
+              f"{vals[0]:.2f}-{vals[-1]:.2f} s")  # fmt: skip
+
+
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        for prefix, scenario in RUNS.items():
-            report(prefix, run_demo(scenario, Path(tmp) / prefix))
+        papers = [run_demo("demo", Path(tmp) / f"paper{i}") for i in range(PAPER_RUNS)]
+        report("paper", papers[0])
+        spread(papers)
+        report("chair", run_demo("chair", Path(tmp) / "chair"))

@@ -50,6 +50,7 @@ CODE = re.compile(r"```.*?```|`[^`\n]*`|<!--.*?-->", re.S)
 # value that is also a measurement somewhere is given with the words around it ("every 0.5 s"):
 # an entry covers a figure where the README has the entry's words around it.
 SPEC: dict[str, str] = {
+    "the 3° that counts as moving": "demo/run.py's turn threshold for the base moving",
     "6 % of the load": "the onset detector's edge branch: its load-drop threshold (host/pose/onset.py)",
     "6 % of the bed's load": "the onset detector's edge branch: its load-drop threshold",
     "at most 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",

@@ -104,7 +104,7 @@ class PathReceiver:
         self._events = []
         self.stats = Counters(("chunks", "stale_chunks", "oversize_chunks", "evicted_paths",
                                "accepted", "missing", "bad_checksum", "stale", "too_long",
-                               "refused"))  # fmt: skip
+                               "refused", "discarded"))  # fmt: skip
 
     def _forget(self, path_id):
         if path_id in self._pending:
@@ -175,6 +175,14 @@ class PathReceiver:
         ready = PathReady(pid, points, f["max_speed_mm_s"], f["goal_theta_mrad"], f["flags"])
         return M.PATH_STATUS_ACCEPTED, 0, ready
 
+    def discard_pending(self):
+        """Forget the chunks of every path not committed yet (paths staged ahead of a trip): after
+        a STOP only a path whose chunks came after it can be driven."""
+        if self._order:
+            self.stats.discarded += len(self._order)
+        for pid in list(self._order):
+            self._forget(pid)
+
     def handle(self, ev, now=None):
         """Process one endpoint event; True when it was PATH_CHUNK or PATH_COMMIT."""
         if isinstance(ev, PeerRestarted):
@@ -182,8 +190,7 @@ class PathReceiver:
             # can arrive any more (a new session), so the order of ids starts again too.
             self.current_path_id = None
             self._accepted = None
-            for pid in list(self._order):
-                self._forget(pid)
+            self.discard_pending()
             return False
         if not isinstance(ev, RadioMessage):
             return False

@@ -16,6 +16,12 @@ commit with PATH_STATUS:
   TOO_LONG       more points than the robot holds (max_points).
   REFUSED        an impossible commit (no points, more chunks than points).
 
+Staged paths: the room may send a path's chunks ahead (PathSender.stage: the ready path to a
+bedside point while the person lies) and later only its commit (PathSender.commit), so that a
+dispatch is one frame.  The robot keeps them as it keeps any chunks not committed yet: nothing is
+driven before its commit; a STOP (PathReceiver.discard_pending), a newer accepted path or a
+restart of either side forgets them, and a commit that finds a chunk missing gets it sent again.
+
 Safety: the robot never hands out a path it did not get whole and intact; a newer path_id
 supersedes an older one on both sides.  Path ids are u16 compared in serial-number arithmetic
 (RFC 1982), so they may wrap; 0 is never used ("no path" in ROBOT_POSE).
@@ -50,6 +56,7 @@ from .path_receiver import (  # noqa: F401 (the robot side, re-exported)
 )
 
 MAX_SENDABLE_POINTS = CHUNK_POINTS * MAX_CHUNKS
+MAX_STAGED = 4  # paths the room keeps staged at once (one per bedside point, and spares)
 
 
 # -- pure helpers ----------------------------------------------------------------------------------
@@ -156,12 +163,56 @@ class PathSender:
         self._handles = {}  # commit handles of this sender (also of superseded rounds)
         self._events = []
         self.last_path_id = None
+        self._staged = {}  # path id -> (PATH_CHUNK fields, PATH_COMMIT fields): sent ahead
+        self._staged_order = []  # oldest first (MicroPython dicts are unordered)
 
     def send(self, points_m, now, max_speed=0.3, goal_theta=None):
-        """Start sending a polyline [(x, y) m]; returns its path_id.  Supersedes a path in flight.
+        """Start sending a polyline [(x, y) m]; returns its path_id.  Supersedes a path in flight
+        and every staged one.
 
         max_speed: m/s (0 < v <= 65.535); goal_theta: rad to turn to at the end, or None.
         """
+        path_id, chunk_fields, commit = self._build(points_m, max_speed, goal_theta)
+        self._start(path_id, chunk_fields, commit, now, 0)
+        return path_id
+
+    def stage(self, points_m, now, max_speed=0.3, goal_theta=None):
+        """Send a path's PATH_CHUNKs ahead, without its commit; returns its path_id.
+
+        The robot keeps the chunks and drives nothing until commit(path_id) sends the
+        PATH_COMMIT alone (a chunk lost on the way is sent again on MISSING_CHUNK).  A path
+        sent or committed after it, discard_staged() (on a STOP) or a restart of either side
+        supersedes it.  At most MAX_STAGED are kept, the oldest dropped first.
+        """
+        path_id, chunk_fields, commit = self._build(points_m, max_speed, goal_theta)
+        self._staged[path_id] = (chunk_fields, commit)
+        self._staged_order.append(path_id)
+        while len(self._staged_order) > MAX_STAGED:
+            self._staged.pop(self._staged_order.pop(0), None)
+        for fields in chunk_fields:
+            self.endpoint.send("PATH_CHUNK", fields)
+        return path_id
+
+    def commit(self, path_id, now):
+        """Commit a staged path: only its PATH_COMMIT goes out.  Returns path_id, or None when
+        it is not staged (any more): then send the path afresh."""
+        staged = self._staged.get(path_id)
+        if staged is None:
+            return None
+        self._start(path_id, staged[0], staged[1], now, len(staged[0]))
+        return path_id
+
+    def discard_staged(self):
+        """Forget every staged path (a STOP went out: nothing from before it is committed)."""
+        self._staged = {}
+        self._staged_order = []
+
+    @property
+    def staged(self):
+        """The path ids staged and not yet committed, oldest first."""
+        return list(self._staged_order)
+
+    def _build(self, points_m, max_speed, goal_theta):
         pts = to_mm(points_m)
         if not pts:
             raise ValueError("a path needs at least one point")
@@ -184,17 +235,6 @@ class PathSender:
             raise ValueError("path needs %d chunks; at most %d" % (len(chunks), MAX_CHUNKS))
         path_id = self._next_id
         self._next_id = next_path_id(path_id)
-        if self.active is not None:
-            old = self.active
-            self._events.append(
-                PathFailed(
-                    old.path_id,
-                    "path %d was superseded by path %d before the robot accepted it"
-                    % (old.path_id, path_id),
-                    old.history,
-                    superseded=True,
-                )
-            )
         chunk_fields = []
         for i in range(len(chunks)):
             chunk_fields.append(
@@ -213,10 +253,25 @@ class PathSender:
             "goal_theta_mrad": theta,
             "flags": flags,
         }
+        return path_id, chunk_fields, commit
+
+    def _start(self, path_id, chunk_fields, commit, now, first_chunk):
+        """Path path_id goes out now (from chunk first_chunk on, then its commit)."""
+        self.discard_staged()  # a newer path for the robot: nothing staged before it goes
+        if self.active is not None:
+            old = self.active
+            self._events.append(
+                PathFailed(
+                    old.path_id,
+                    "path %d was superseded by path %d before the robot accepted it"
+                    % (old.path_id, path_id),
+                    old.history,
+                    superseded=True,
+                )
+            )
         self.active = _Transfer(path_id, chunk_fields, commit, now)
         self.last_path_id = path_id
-        self._round(0, now)
-        return path_id
+        self._round(first_chunk, now)
 
     def _round(self, first_chunk, now):
         t = self.active
