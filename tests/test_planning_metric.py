@@ -250,3 +250,44 @@ def test_starts_in_the_margin_escape_and_starts_in_the_body_never_do(seed: int) 
         assert planner.is_clear(rest)
         # the climb is at most the margin's width over a cell's diagonal each step, and some
         assert float(np.hypot(*np.diff(lead, axis=0).T).sum()) <= 2 * margin + 6 * CELL
+
+
+# -- a start a few cm inside the body: the camera's error near a wall -----------------------------
+def test_a_start_just_inside_the_body_escapes_slowly_within_the_pose_tolerance() -> None:
+    """The fault seen end to end: the base coasted to rest with its centre 0.34 m from the bed
+    (radius 0.35 + margin 0.05).  Within the camera's 5 cm pose tolerance the path begins with
+    a climb straight away from the bed, marked as the escape leg, and keeps the full clearance
+    after it; without a tolerance the same start is refused as before."""
+    start = (1.93, 3.1)  # the bed's foot is at x = 1.6 m: 0.33 m
+    strict = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05)
+    assert 0.32 <= _clearance_at(strict, start) < 0.35
+    refused = strict.plan(start, (0.6, 1.0))
+    assert not refused.found and "the robot needs 0.40 m" in refused.message
+    planner = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05, pose_tolerance=0.05)
+    path = planner.plan(start, (0.6, 1.0))
+    assert path.found, path.message
+    assert np.allclose(path.points[0], start) and np.allclose(path.points[-1], (0.6, 1.0))
+    assert path.escape >= 2
+    leg = path.points[: path.escape]
+    assert _clearance_at(planner, tuple(leg[-1])) >= 0.40 - 1e-9  # out of the margin too
+    assert np.all(np.diff(leg[:, 0]) > 0)  # every step away from the bed (-x of the start)
+    assert np.allclose(leg[:, 1], start[1], atol=CELL)  # straight out, not along the bed
+    clear = [_clearance_at(planner, tuple(p)) for p in leg]
+    assert clear == sorted(clear)  # up the clearance, never back towards the bed
+    assert float(np.hypot(*np.diff(leg, axis=0).T).sum()) <= 0.10  # a few cm
+    assert planner.is_clear(path.points[path.escape - 1 :])
+    # a start already clear of the body has no slow leg
+    assert planner.plan((1.97, 3.1), (0.6, 1.0)).escape == 0
+    assert planner.plan((1.0, 2.0), (0.6, 1.0)).escape == 0
+
+
+def test_a_start_deeper_in_the_body_than_the_tolerance_does_not_move() -> None:
+    planner = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05, pose_tolerance=0.05)
+    path = planner.plan((1.88, 3.1), (0.6, 1.0))  # 0.28 m from the bed: 7 cm inside the body
+    assert not path.found and path.escape == 0
+    want = (
+        r"no path: the start \(1\.88, 3\.10\) is 0\.2[789] m from an obstacle, the robot needs "
+        r"0\.40 m: 0\.0[678] m inside the robot's body, more than the camera's 0\.05 m pose "
+        r"tolerance, so it does not move by itself"
+    )
+    assert re.fullmatch(want, path.message), path.message

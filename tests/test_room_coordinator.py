@@ -248,7 +248,8 @@ EVENTS = st.one_of(
     st.builds(lambda: bed_event("in_bed", 0.0)),
     st.builds(DoorChanged, st.just(0.0), st.booleans(), st.booleans()),
     st.builds(RobotReport, st.just(0.0), st.sampled_from(
-        ["arrived", "no_path", "pose_lost", "pose_ok", "link_lost", "link_ok", "fault"])),
+        ["arrived", "no_path", "pose_lost", "pose_ok", "link_lost", "link_ok", "fault",
+         "unstuck"])),
     st.builds(Tick, st.just(0.0)),
     st.builds(Reset, st.just(0.0)),
 )  # fmt: skip
@@ -263,7 +264,7 @@ def test_any_sequence_keeps_the_safety_invariants(seq) -> None:
     for ev, dt in seq:
         t += dt
         ev = type(ev)(t, *list(vars(ev).values())[1:])
-        was = c.state
+        was, was_stuck = c.state, c.stuck
         actions = c.send(ev)
         assert c.state in STATES
         if isinstance(ev, OutOfBed):
@@ -277,6 +278,8 @@ def test_any_sequence_keeps_the_safety_invariants(seq) -> None:
             if a.kind == "go":
                 assert was != FAULT and c.state in (TO_BEDSIDE, TO_BASE)
                 assert not out_of_bed, "never drives while the person is getting up"
+                if was_stuck and not isinstance(ev, (Reset, RobotReport)):
+                    raise AssertionError("a stuck robot goes only when it was seen free")
         if was == FAULT and not isinstance(ev, Reset):
             assert c.state == FAULT and all(a.kind == "stop" for a in actions)
 
@@ -311,3 +314,88 @@ def test_a_request_is_held_like_any_trip_and_refused_in_fault():
     assert c.state == "FAULT"
     with pytest.raises(CoordinatorError, match="unknown request 'dance'"):
         c.send(Requested(4.0, "dance", "web"))
+
+
+# -- a robot no plan leaves from: held STUCK, not a loop ------------------------------------------
+
+
+def _stuck_at(c: Coordinator, where=(1.0, 1.0), t0: float = 0.1) -> float:
+    """Drive `c` (on its way home) through stuck_after failed plans from `where`; the time."""
+    from host.room.coordinator import RobotReport
+
+    t = t0
+    for k in range(c.stuck_after):
+        out = c.send(RobotReport(t, "no_path", where, "the robot needs 0.40 m"))
+        if k == 0:
+            assert out == [Action("stop", reason="OBSTACLE")]
+        if k < c.stuck_after - 1:
+            t += c.replan_s + 0.1
+            assert c.tick(t) == go(BASE)
+    return t
+
+
+def test_repeated_no_path_from_one_place_is_held_stuck_with_a_reason_and_no_more_tries() -> None:
+    """The fault seen end to end: the restarted room gateway's every plan was refused and the
+    mission went STOPPED -> TO_BASE -> STOPPED for ever.  Now the third failure from one place
+    is STUCK: STOPPED, a reason a caregiver can act on, and no further trip however long."""
+    from host.room.coordinator import STUCK_REASON
+
+    c = Coordinator(replan_s=2.0)
+    c.state, c.target = STOPPED, BASE  # restarted during a trip home (app.py restores this)
+    assert c.tick(0.0) == go(BASE)
+    t = _stuck_at(c, (1.94, 3.10))
+    assert c.stuck and c.state == STOPPED and c.target == BASE
+    assert c.reason.startswith(STUCK_REASON + " at (1.94, 3.10): 3 plans in a row found no way")
+    assert "the robot needs 0.40 m" in c.reason
+    assert c.reason.endswith("move it by hand or clear the way")
+    n = len(c.history)
+    for k in range(1, 200):  # ten minutes of ticks
+        assert c.tick(t + 3.0 * k) == []
+    assert len(c.history) == n and c.state == STOPPED
+    # a sit-up or a request while stuck neither moves it nor hides why
+    assert c.on_bed("sat_up", t + 700) == []
+    assert c.reason.startswith(STUCK_REASON) and c.target == BEDSIDE
+    assert c.refusal("call").startswith("already STOPPED (robot stuck")
+
+
+def test_a_stuck_robot_goes_on_by_itself_when_seen_free_and_is_stuck_again_at_once_if_not() -> None:
+    from host.room.coordinator import RobotReport
+
+    c = Coordinator(replan_s=2.0)
+    c.state, c.target = STOPPED, BASE
+    c.tick(0.0)
+    t = _stuck_at(c, (1.94, 3.10))
+    assert c.send(RobotReport(t + 1, "unstuck")) == go(BASE)
+    assert not c.stuck and c.state == TO_BASE
+    # the way had not cleared after all: one more failure from there is STUCK again, no retries
+    assert c.send(RobotReport(t + 2, "no_path", (1.95, 3.10))) == [
+        Action("stop", reason="OBSTACLE")
+    ]
+    assert c.stuck and c.tick(t + 10) == []
+    # moved by hand: the next failure counts afresh from the new place
+    assert c.send(RobotReport(t + 11, "unstuck")) == go(BASE)
+    assert c.send(RobotReport(t + 12, "no_path", (3.0, 1.0))) == [Action("stop", reason="OBSTACLE")]
+    assert not c.stuck and c.tick(t + 15) == go(BASE)
+
+
+def test_failures_from_different_places_are_no_stuck_and_arrival_or_reset_forget_them() -> None:
+    from host.room.coordinator import RobotReport
+
+    c = Coordinator(replan_s=2.0)
+    c.on_bed("sat_up", 0.0)
+    t = 0.0
+    for k in range(6):  # blocked now and then on a trip that makes progress
+        t += 3.0
+        assert c.send(RobotReport(t, "no_path", (0.5 + 0.3 * k, 1.0))) != []
+        assert not c.stuck
+        assert c.tick(t + 2.5) == go(BEDSIDE)
+    c.on_robot("arrived", t + 3)
+    c.on_door(True, True, t + 4)
+    for k in range(c.stuck_after - 1):
+        c.send(RobotReport(t + 5 + 3 * k, "no_path", (1.0, 1.0)))
+        c.tick(t + 7.5 + 3 * k)
+    assert not c.stuck
+    c.reset(t + 20)
+    assert not c.stuck and c._no_paths == 0
+    # unstuck when not stuck changes nothing
+    assert c.send(RobotReport(t + 21, "unstuck")) == []

@@ -156,6 +156,8 @@ def _read_room_sections(config, s):
     p.margin_m = pl.getfloat("margin_m", 0.05, minval=0.0, maxval=1.0)
     p.revalidate_s = pl.getfloat("revalidate_s", 0.5, minval=0.05, maxval=30.0)
     p.max_speed_mps = pl.getfloat("max_speed_mps", 0.3, above=0.0, maxval=1.5)
+    p.pose_tolerance_m = pl.getfloat("pose_tolerance_m", 0.05, minval=0.0, maxval=0.15)
+    p.escape_speed_mps = pl.getfloat("escape_speed_mps", 0.05, above=0.0, maxval=0.3)
     s.planning = p
     mi = config.optional_section("mission")
     m = Settings()

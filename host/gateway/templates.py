@@ -85,6 +85,9 @@ robot_radius_m = 0.35  # half the robot's width, bumpers included
 margin_m = 0.05        # kept clear beyond the radius
 revalidate_s = 0.5     # how often a new obstacle map re-checks the path ahead while driving
 max_speed_mps = 0.3    # sent with every path (the robot slows further near the person)
+pose_tolerance_m = 0.05  # the camera's fix may put the robot this far into an obstacle: it
+                         # creeps out of it first; deeper, it does not move by itself
+escape_speed_mps = 0.05  # ... at this speed
 
 [mission]
 dispatch_on_onset = true   # set off as a sit-up begins, not only once it is done

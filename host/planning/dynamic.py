@@ -49,8 +49,10 @@ class PathKeeper:
         robot_radius: float,
         margin: float = 0.05,
         switch_gain: float = SWITCH_GAIN,
+        pose_tolerance: float = 0.0,
     ) -> None:
         self.frame = frame
+        self.pose_tolerance = pose_tolerance  # see RoomPlanner
         self.robot_radius = robot_radius
         self.margin = margin
         self.switch_gain = switch_gain
@@ -59,7 +61,8 @@ class PathKeeper:
         self.goal: tuple[float, float] | None = None
 
     def set_map(self, blocked: np.ndarray) -> None:
-        self.planner = RoomPlanner(blocked, self.frame, self.robot_radius, self.margin)
+        self.planner = RoomPlanner(blocked, self.frame, self.robot_radius, self.margin,
+                                   self.pose_tolerance)  # fmt: skip
 
     def set_goal(self, start: tuple[float, float], goal: tuple[float, float]) -> Update:
         assert self.planner is not None, "set_map first"

@@ -37,6 +37,9 @@ class MetricPath:
     clearance: float = 0.0  # metres from the path to the nearest obstacle (grid resolution)
     message: str = ""
     gap: Gap | None = None
+    # Points [0, escape) are the way out of the robot's own radius (a start the camera puts a few
+    # cm into an obstacle: see RoomPlanner.plan), to be driven slowly; 0 when the start is clear.
+    escape: int = 0
 
 
 class RoomPlanner:
@@ -46,11 +49,15 @@ class RoomPlanner:
         frame: GridFrame,
         robot_radius: float,
         margin: float = 0.05,
+        pose_tolerance: float = 0.0,
     ) -> None:
-        """`blocked`: bool grid [row, column], True where an obstacle is (walls, furniture)."""
+        """`blocked`: bool grid [row, column], True where an obstacle is (walls, furniture).
+        `pose_tolerance`: metres the camera's fix may be off by; a start that far inside the
+        robot's radius is taken as the fix's error, not a collision (see `plan`)."""
         self.frame = frame
         self.blocked = np.asarray(blocked, dtype=bool)
         self.radius = robot_radius  # metres: closer than this to an obstacle is a collision
+        self.pose_tolerance = pose_tolerance
         self.needed = robot_radius + margin  # metres from the robot's centre to any obstacle
         self.grid = GridPlanner(~self.blocked, required=self.needed / frame.cell_size)
 
@@ -65,9 +72,13 @@ class RoomPlanner:
 
     def plan(self, start: tuple[float, float], goal: tuple[float, float]) -> MetricPath:
         """A start inside the margin but clear of the robot's body (tracking, a fix a little off)
-        begins with the way out of the margin (escape.py); inside the body it is refused."""
+        begins with the way out of the margin (escape.py).  A start inside the body by at most
+        `pose_tolerance` is the camera's error near a wall (the robot is not in the wall): the
+        path begins with the same climb, and `escape` says how many points that leg has, for
+        the robot to drive slowly.  Deeper inside the body it is refused: no motion."""
         cs, cg = self.frame.cell_of(start), self.frame.cell_of(goal)
         way_out: list[tuple[int, int]] = []  # padded (row, column) cells, the start's first
+        escape_n = 0
         for name, xy, cell in (("start", start, cs), ("goal", goal, cg)):
             problem = self._where_problem(name, xy, cell, way_out if name == "start" else None)
             if problem:
@@ -90,13 +101,19 @@ class RoomPlanner:
                 centres = np.array([(c - 0.5, r - 0.5) for r, c in way_out[1:-1]]).reshape(-1, 2)
                 here = np.concatenate([here, centres])
             pts = np.concatenate([here, pts])
+            if self._clearance_at(way_out[0]) < self.radius:
+                escape_n = len(here) + 1  # up to the first point of full clearance
         else:
             pts[0], pts[-1] = self.frame.to_units(start), self.frame.to_units(goal)
             if not self.is_clear_units(pts):
                 pts = res.points  # the exact end points cut a corner: keep the centres
         world = self.frame.to_world(pts)
         return MetricPath(
-            True, world, polyline_length(world), self.clearance_units(pts) * self.frame.cell_size
+            True,
+            world,
+            polyline_length(world),
+            self.clearance_units(pts) * self.frame.cell_size,
+            escape=escape_n,
         )
 
     # -- checks used by the dynamic planner -----------------------------------------------------
@@ -137,10 +154,17 @@ class RoomPlanner:
                 f"no path: the {name} {_fmt(xy)} is {clear:.2f} m from an obstacle, "
                 f"the robot needs {self.needed:.2f} m"
             )
-            if way_out is None or clear < self.radius:
-                return problem  # a goal in the margin, or a start inside the robot's body
+            if way_out is None:
+                return problem  # a goal in the margin
+            if clear < self.radius - self.pose_tolerance:
+                if self.pose_tolerance <= 0:
+                    return problem  # a start inside the robot's body
+                return (f"{problem}: {self.radius - clear:.2f} m inside the robot's body, more "
+                        f"than the camera's {self.pose_tolerance:.2f} m pose tolerance, so it "
+                        "does not move by itself")  # fmt: skip
             cs = self.frame.cell_size
-            need, body = self.grid.required, self.radius / cs
+            # Inside the body by at most the tolerance: the climb keeps what the start has.
+            need, body = self.grid.required, min(self.radius, clear) / cs
             short = need - float(cells[cell[1] + 1, cell[0] + 1])
             climbed = escape.climb(cells, (cell[1] + 1, cell[0] + 1), need, body,
                                    max_steps=int(math.ceil(2 * short)) + 4)  # fmt: skip
@@ -148,6 +172,10 @@ class RoomPlanner:
                 return problem + ", and no way out of its margin from there"
             way_out[:] = climbed
         return ""
+
+    def _clearance_at(self, padded: tuple[int, int]) -> float:
+        """Metres from the padded (row, column) cell to the nearest obstacle."""
+        return float(self.roadmap.clearance[padded]) * self.frame.cell_size
 
     def _no_path(self, cs: tuple[int, int], cg: tuple[int, int], res: GridPath) -> MetricPath:
         clearance = self.roadmap.clearance  # padded, cells: what the planner itself used

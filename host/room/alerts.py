@@ -8,7 +8,9 @@
   `still_s`.  Breathing moves a few hundred grams; turning over moves kilograms.  A gap in the
   samples (the board away) is not stillness: the count starts again.
 - `robot_stuck`: the mission is moving (TO_BEDSIDE / TO_BASE) and the camera has not seen the
-  robot get `progress_m` further for `stuck_s` (not seen at all counts as no progress).
+  robot get `progress_m` further for `stuck_s` (not seen at all counts as no progress).  Also at
+  once when the mission is held STUCK (no plan leaves from where the robot is: the coordinator's
+  reason, which says what to do); cleared when it goes on.
 - `robot_fault`: the mission is in FAULT, or a board relayed a fault; cleared when a person has
   reset it (the mission leaves FAULT).
 
@@ -27,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from host.room.coordinator import STUCK_REASON
+
 OUT_OF_BED_NIGHT = "out_of_bed_night"
 NO_MOVEMENT = "no_movement"
 ROBOT_STUCK = "robot_stuck"
@@ -44,6 +48,7 @@ IN_BED = ("in_bed", "lying", "sitting_up_started", "sitting_up_cancelled", "sat_
           "restless", "bed_exit_imminent")  # fmt: skip
 MOVING = ("TO_BEDSIDE", "TO_BASE")
 FAULT = "FAULT"
+STOPPED = "STOPPED"
 DAY_S = 86400.0
 # The bed tracker says "in_bed" once an occupied bed's load has held 1 s, and says nothing of a
 # bed that was empty from the start: samples this long with no bed event mean an empty bed.
@@ -179,6 +184,8 @@ class Alerts:
             self._moving_since = self._progress_at = now
             self._progress_xy = None
             self._clear(ROBOT_STUCK, f"a new trip: {state}", now)
+        elif state == STOPPED and reason.startswith(STUCK_REASON):
+            self._raise(ROBOT_STUCK, reason, now, now, state=state)
         elif state not in MOVING:
             self._clear(ROBOT_STUCK, f"the mission is {state} ({reason or 'no reason given'})",
                         now)  # fmt: skip

@@ -16,6 +16,12 @@ Outputs (`drain()`): `Send` (telemetry), `Command` (STOP), `SendPath`, `PlanGoal
 (work for a worker thread: a plan never runs on the loop) and `Log` events.  One plan job is out
 at a time; a map that arrives meanwhile waits for the next revalidation, and a result for a trip
 that has since changed (`seq`) is dropped.  Nothing here reads a clock or touches a port.
+
+A plan that begins inside the robot's radius (the camera's fix a few cm into a wall, within the
+planner's pose tolerance) is driven in two legs: its escape leg alone at `escape_speed`, and
+once the robot reports it there, the rest planned afresh from the camera's fix.  A robot the
+coordinator holds STUCK is watched: the camera seeing it moved, or a plan from where it is that
+succeeds on a changed map (a probe, at most every replan_s), tells the coordinator `unstuck`.
 """
 
 from __future__ import annotations
@@ -53,6 +59,7 @@ TICK_SLACK_S = 0.25  # after a long stall, the next beat is at least this far of
 ROBOT_SILENT_S = 2.0  # no ROBOT_POSE this long while a trip is under way: the link is lost
 PERSON_KNOWN = 0x01
 PERSON_IN_BED = 0x02
+MAX_ESCAPES = 3  # escape legs in a row (each from a stale fix, say) before it counts as no path
 IN_BED_EVENTS = ("in_bed", "lying", "sitting_up_started", "sitting_up_cancelled", "sat_up",
                  "lay_down", "restless", "bed_exit_imminent")  # fmt: skip
 
@@ -74,7 +81,7 @@ class Command:
 class SendPath:
     seq: int
     points: np.ndarray = field(compare=False)
-    goal_theta: float
+    goal_theta: float | None  # None: no turn at the end (an escape leg)
     max_speed: float
 
 
@@ -115,6 +122,7 @@ class PlanResult:
     clearance: float = 0.0
     message: str = ""
     took_s: float = 0.0
+    escape: int = 0  # points [0, escape) are a slow way out of the robot's radius (metric.py)
 
 
 @dataclass(frozen=True)
@@ -174,12 +182,14 @@ class Trip:
         self.reported: set[str] = set()  # robot reports already passed on for this path
         self.last_check = -math.inf
         self.started = -math.inf
+        self.escaping = False  # the path out is the slow escape leg alone
 
 
 class RoomCore:
     def __init__(self, points: ServicePoints, coordinator: Coordinator, bed: BedShape,
                  fix_max_age_s: float = 1.0, revalidate_s: float = 0.5,
-                 max_speed: float = 0.3, restored: dict | None = None) -> None:  # fmt: skip
+                 max_speed: float = 0.3, restored: dict | None = None,
+                 escape_speed: float = 0.05) -> None:  # fmt: skip
         self.points = points
         self.co = coordinator
         self.bed = bed
@@ -211,6 +221,11 @@ class RoomCore:
         self.replans = 0
         self.persisted: dict | None = None
         self._plan_info: tuple[PlanResult, str] | None = None
+        self.escape_speed = escape_speed
+        self._escapes = 0  # escape legs in a row with no plain plan: bounded (MAX_ESCAPES)
+        self._probe: int | None = None  # the seq of a plan that only asks "free yet?"
+        self._probe_at = -math.inf
+        self._probed_map: np.ndarray | None = None  # the map the last stuck probe failed on
 
     # -- outputs ----------------------------------------------------------------------------------
     def drain(self) -> list[Any]:
@@ -309,6 +324,7 @@ class RoomCore:
                 self._log("pose_ok", "the camera sees the robot again", x=x, y=y)
                 self._act(self.co.send(RobotReport(now, "pose_ok")), now)
         self._revalidate(now)
+        self._watch_stuck(now)
 
     def robot_pose(self, f: dict, now: float) -> None:
         self.robot = dict(f)
@@ -323,7 +339,14 @@ class RoomCore:
         if self.co.state not in MOVING:
             return
         flags = f.get("flags", 0)
-        if flags & FLAG_ARRIVED and "arrived" not in trip.reported:
+        if flags & FLAG_ARRIVED and trip.escaping and "arrived" not in trip.reported:
+            trip.reported.add("arrived")
+            self._log("escaped", "the robot is out of the obstacle's way: the rest is planned "
+                      "from the camera's fix", path_id=trip.path_id, x_mm=f.get("x_mm"),
+                      y_mm=f.get("y_mm"))  # fmt: skip
+            self._pending_go = (trip.target, self.co.side, trip.why.split("; ")[0])
+            self._next_go(now)
+        elif flags & FLAG_ARRIVED and "arrived" not in trip.reported:
             trip.reported.add("arrived")
             self._log("arrived", f"the robot reports it reached {trip.place.name}",
                       path_id=trip.path_id, x_mm=f.get("x_mm"), y_mm=f.get("y_mm"))  # fmt: skip
@@ -334,7 +357,7 @@ class RoomCore:
             trip.reported.add("stopped")
             self._log("robot_stopped", "the robot stopped off its path: planned again soon",
                       logging.WARNING, path_id=trip.path_id)  # fmt: skip
-            self._act(self.co.send(RobotReport(now, "no_path")), now)
+            self._act(self.co.send(self._no_path_report(now, "it stopped off its path")), now)
 
     def robot_restarted(self, now: float) -> None:
         """The robot gateway restarted (a handshake from a new boot): it starts stopped and
@@ -372,10 +395,21 @@ class RoomCore:
     def plan_done(self, r: PlanResult, now: float) -> None:
         self._plan_busy = False
         trip = self.trip
-        if trip is None or r.seq != trip.seq or self.co.state not in MOVING:
+        if self._probe is not None and r.seq == self._probe:
+            self._probed(r, now)
+        elif trip is None or r.seq != trip.seq or self.co.state not in MOVING:
             self._log("plan_dropped", "the trip it was for has changed", logging.DEBUG, seq=r.seq)
         elif r.kind == "goal":
-            if r.found:
+            if r.found and r.escape >= 2 and self._escapes < MAX_ESCAPES:
+                self._escape(trip, r)
+            elif r.found and r.escape >= 2:
+                self._log("plan", f"{MAX_ESCAPES} escape legs in a row and the camera still "
+                          "sees the robot in the obstacle's way", logging.WARNING,
+                          path_id=None, target=trip.place.name)  # fmt: skip
+                self._act(self.co.send(self._no_path_report(now, "it does not get out of the "
+                                                            "obstacle's way")), now)  # fmt: skip
+            elif r.found:
+                self._escapes = 0
                 self._out.append(SendPath(trip.seq, r.points, trip.place.theta, self.max_speed))
                 trip.path_length = r.length
                 self._plan_info = (r, "plan")
@@ -383,7 +417,7 @@ class RoomCore:
                 self._log("plan", r.message or "no path", logging.WARNING, path_id=None,
                           length_m=None, clearance_m=None, target=trip.place.name,
                           took_s=round(r.took_s, 4))  # fmt: skip
-                self._act(self.co.send(RobotReport(now, "no_path")), now)
+                self._act(self.co.send(self._no_path_report(now, r.message)), now)
         elif r.changed:  # an update: the path ahead is blocked (or a much shorter one opened)
             if r.found:
                 self._out.append(SendPath(trip.seq, r.points, trip.place.theta, self.max_speed))
@@ -392,7 +426,7 @@ class RoomCore:
                 self._log("replan", f"the path ahead is blocked and {r.message or 'no way round'}",
                           logging.WARNING, path_id=trip.path_id, found=False,
                           took_s=round(r.took_s, 4))  # fmt: skip
-                self._act(self.co.send(RobotReport(now, "no_path")), now)
+                self._act(self.co.send(self._no_path_report(now, r.message)), now)
         self._next_go(now)
 
     def plan_error(self, reason: str, now: float) -> None:
@@ -400,7 +434,7 @@ class RoomCore:
         self._plan_busy = False
         self._log("plan", f"the planner failed: {reason}", logging.ERROR, path_id=None)
         if self.trip is not None and self.co.state in MOVING:
-            self._act(self.co.send(RobotReport(now, "no_path")), now)
+            self._act(self.co.send(self._no_path_report(now, "the planner failed")), now)
 
     def bed_link(self, up: bool, reason: str) -> None:
         """The bed board's session left READY (unplugged, silent, restarted): say so."""
@@ -476,6 +510,8 @@ class RoomCore:
         trip = self.trip
         if trip is None or trip.path_id is None or self._plan_busy or self.blocked is None:
             return
+        if trip.escaping:
+            return  # a few cm at a crawl, planned from the map of now: the rest is planned anew
         if self.co.state not in MOVING or now - trip.last_check < self.revalidate_s:
             return
         here = self._fresh_fix(now)
@@ -484,6 +520,69 @@ class RoomCore:
         trip.last_check = now
         self._plan_busy = True
         self._out.append(PlanUpdate(trip.seq, here, self.blocked))
+
+    def _no_path_report(self, now: float, why: str) -> RobotReport:
+        """A failed plan, with where the camera last saw the robot (the coordinator counts the
+        failures from one place: see its STUCK)."""
+        where = (self.fix[1], self.fix[2]) if self.fix is not None else None
+        return RobotReport(now, "no_path", where, why)
+
+    def _escape(self, trip: Trip, r: PlanResult) -> None:
+        """Send the escape leg alone, slowly and with no turn at its end; the rest is planned
+        when the robot reports it there (robot_pose)."""
+        self._escapes += 1
+        trip.escaping = True
+        leg = np.asarray(r.points[: r.escape])
+        speed = min(self.escape_speed, self.max_speed)
+        self._out.append(SendPath(trip.seq, leg, None, speed))
+        self._log("escape", "the camera puts the robot inside its own radius of an obstacle "
+                  "(within its pose tolerance): out of it slowly first, straight away from it",
+                  logging.WARNING, start=[round(float(v), 3) for v in leg[0]],
+                  end=[round(float(v), 3) for v in leg[-1]], speed_mps=speed,
+                  length_m=round(float(np.hypot(*np.diff(leg, axis=0).T).sum()), 3),
+                  target=trip.place.name)  # fmt: skip
+
+    def _watch_stuck(self, now: float) -> None:
+        """While the coordinator holds the robot STUCK: moved (by hand) -> unstuck; a changed map
+        -> a probe plan from where it is, whose success is unstuck (plan_done -> _probed)."""
+        co = self.co
+        if not co.stuck or self.fix is None:
+            self._probed_map = None
+            return
+        if self._probed_map is None:
+            self._probed_map = self.blocked  # the map its last plan failed on, about
+            self._probe_at = now
+        x, y = self.fix[1], self.fix[2]
+        if co.stuck_at is not None and math.dist((x, y), co.stuck_at) > co.stuck_near_m:
+            self._unstuck(now, f"the camera sees the robot moved to ({x:.2f}, {y:.2f})")
+            return
+        if self._plan_busy or self.blocked is None or now - self._probe_at < co.replan_s:
+            return
+        if self._probed_map is not None and np.array_equal(self._probed_map, self.blocked):
+            return  # the map it failed on: nothing to try
+        here = self._fresh_fix(now)
+        if here is None or not co.target:
+            return
+        choice = self.points.choose(co.target, co.side, here)
+        self._seq += 1
+        self._probe, self._probe_at, self._plan_busy = self._seq, now, True
+        self._probed_map = self.blocked
+        self._out.append(PlanGoal(self._seq, here, (choice.place.x, choice.place.y),
+                                  self.blocked))  # fmt: skip
+
+    def _probed(self, r: PlanResult, now: float) -> None:
+        self._probe = None
+        if not self.co.stuck:
+            return
+        if r.found:
+            self._unstuck(now, "a plan from where the robot is succeeds on the camera's new map")
+        else:
+            self._log("stuck_probe", r.message or "no path", logging.DEBUG)
+
+    def _unstuck(self, now: float, why: str) -> None:
+        self._probed_map = None
+        self._log("unstuck", why)
+        self._act(self.co.send(RobotReport(now, "unstuck", reason=why)), now)
 
     def _check_link(self, now: float) -> None:
         if self.trip is None or self.co.state not in MOVING or self._link_lost_sent:

@@ -19,7 +19,12 @@ Safety first, since the robot drives beside a frail person:
   (PERSON_NEAR); it goes on only once they are back in bed and have been still for `calm_s`;
 - a lost pose, a lost link or a blocked way stops it; it goes on by itself when the robot says it
   can (`pose_ok`, `link_ok`) or when a new plan succeeds, and never on a stale command;
-- a fault (board or base) is FAULT: nothing moves again until `Reset`, i.e. a person has looked.
+- a fault (board or base) is FAULT: nothing moves again until `Reset`, i.e. a person has looked;
+- a robot that cannot be planned for from where it is (`no_path` `stuck_after` times in a row
+  within `stuck_near_m` of one place) is held as STUCK: STOPPED with a reason that starts with
+  STUCK_REASON and says what to do, no more retries (the caregiver's alert, not a loop of
+  STOPPED -> TO_BASE -> STOPPED).  It goes on by itself on `unstuck`: the room saw the robot
+  moved, or a plan from there succeed on a new map.
 Every state change carries its reason, for the MISSION_STATE message and the caregiver's log.
 
 The older calls (`on_bed(name, t)`, `on_door`, `on_robot`, `tick`, `reset`) remain as thin
@@ -117,15 +122,21 @@ class DoorChanged:
     by_person: bool
 
 
-ROBOT_REPORTS = ("arrived", "no_path", "pose_lost", "pose_ok", "link_lost", "link_ok", "fault")
+ROBOT_REPORTS = ("arrived", "no_path", "pose_lost", "pose_ok", "link_lost", "link_ok", "fault",
+                 "unstuck")  # fmt: skip
+STUCK = "STUCK"  # the hold of a robot no plan leaves from
+STUCK_REASON = "robot stuck"  # how the state's reason begins while held STUCK (alerts.py)
 
 
 @dataclass(frozen=True)
 class RobotReport:
-    """What the robot side reports: one of ROBOT_REPORTS."""
+    """What the robot side reports: one of ROBOT_REPORTS; for "no_path", `where` the robot was
+    (metres, None when not known: taken as the same place) and `reason` why (the planner's)."""
 
     t: float
     what: str
+    where: tuple[float, float] | None = None
+    reason: str = ""
 
 
 @dataclass(frozen=True)
@@ -221,6 +232,8 @@ class Coordinator:
     dispatch_on_onset: bool = True  # go on sitting_up_started, not only on sat_up
     onset_confidence: float = 0.5  # ... when it is at least this sure
     confirm_s: float = 10.0  # a tentative trip with no sat_up this long after: called back
+    stuck_after: int = 3  # this many no_path in a row from one place: held STUCK
+    stuck_near_m: float = 0.10  # ... "one place": within this of where the first was
     state: str = AT_BASE
     reason: str = ""
     target: str = ""  # where a stopped trip was going
@@ -231,6 +244,14 @@ class Coordinator:
     _holds: set[str] = field(default_factory=set)  # why a trip is held: PERSON_NEAR, POSE_LOST...
     _next_try: float = 0.0
     _tentative_since: float | None = None  # a bedside trip on an onset, not yet confirmed
+    _no_paths: int = 0  # no_path reports in a row from around `stuck_at`
+    stuck_at: tuple[float, float] | None = None
+    _stuck_reason: str = ""
+
+    @property
+    def stuck(self) -> bool:
+        """Held because no plan leaves from where the robot is (see the module doc)."""
+        return STUCK in self._holds
 
     @property
     def tentative(self) -> bool:
@@ -242,6 +263,8 @@ class Coordinator:
     def send(self, event: Event) -> list[Action]:
         """Take one event; return what the gateway must do now."""
         if isinstance(event, RobotReport):
+            if event.what == "no_path":
+                return self._no_path(event)
             return self._robot(event.what, event.t)
         if isinstance(event, DoorChanged):
             if event.closed and event.by_person and self.state == AT_BEDSIDE:
@@ -253,6 +276,7 @@ class Coordinator:
             return self._requested(event)
         if isinstance(event, Reset):
             self._holds.clear()
+            self._no_paths, self.stuck_at = 0, None
             self.target = ""
             self._tentative_since = None
             self._set(STOPPED, event.t, "reset")
@@ -380,16 +404,46 @@ class Coordinator:
         if what == "arrived" and self.state in MOVING:
             self._set(AT_BEDSIDE if self.state == TO_BEDSIDE else AT_BASE, t, "arrived")
             self.target = ""
+            self._no_paths, self.stuck_at = 0, None
             return []
         if what in ("pose_lost", "link_lost"):
             return self._hold(what.upper(), t)
         if what in ("pose_ok", "link_ok"):
             self._holds.discard(what.replace("_ok", "_lost").upper())
             return self._tick(t)
-        if what == "no_path":
-            self._next_try = t + self.replan_s
-            return self._hold("OBSTACLE", t)
+        if what == "unstuck":
+            if not self.stuck:
+                return []
+            self._holds.discard(STUCK)  # the count stays: one more failure there is STUCK again
+            return self._tick(t)
         return []  # "arrived" while not moving: nothing to do
+
+    def _no_path(self, e: RobotReport) -> list[Action]:
+        """A plan failed: held and tried again in `replan_s`, unless it keeps failing from the
+        same place: then held STUCK, with the reason a person needs."""
+        if self.state == FAULT:
+            return []
+        self._next_try = e.t + self.replan_s
+        here, near = e.where, self.stuck_at
+        same = here is None or near is None or _dist(here, near) <= self.stuck_near_m
+        self._no_paths = self._no_paths + 1 if same and self._no_paths else 1
+        if not same or near is None:
+            self.stuck_at = here
+        if self._no_paths < self.stuck_after:
+            return self._hold("OBSTACLE", e.t)
+        at = f" at ({here[0]:.2f}, {here[1]:.2f})" if here else ""
+        self._stuck_reason = (
+            f"{STUCK_REASON}{at}: {self._no_paths} plans in a row found no way "
+            f"({e.reason or 'no path'}); move it by hand or clear the way"
+        )
+        self._holds.add(STUCK)  # no timer clears it, unlike OBSTACLE's
+        stop = []
+        if self.state in MOVING:
+            self.target = BEDSIDE if self.state == TO_BEDSIDE else BASE
+            stop = [Action("stop", reason="OBSTACLE")]  # the base's StopReason
+        if self.state in MOVING or self.state == STOPPED:
+            self._set(STOPPED, e.t, self._stuck_reason)
+        return stop
 
     def _tick(self, t: float) -> list[Action]:
         """Time passes: a tentative trip not confirmed in time is called back; a held trip goes
@@ -415,7 +469,8 @@ class Coordinator:
             if not self._person_in_bed:
                 self._holds.add("PERSON_NEAR")
             if self.state != STOPPED:
-                self._set(STOPPED, t, next(iter(sorted(self._holds))))
+                why = self._stuck_reason if self.stuck else next(iter(sorted(self._holds)))
+                self._set(STOPPED, t, why)
             return []
         self.target = target
         self._set(TO_BEDSIDE if target == BEDSIDE else TO_BASE, t, why)
@@ -429,7 +484,7 @@ class Coordinator:
             self.target = BEDSIDE if self.state == TO_BEDSIDE else BASE
             self._set(STOPPED, t, reason)
             return [Action("stop", reason=reason)]
-        if self.state == STOPPED:
+        if self.state == STOPPED and not self.stuck:
             self.reason = reason
         return []
 
@@ -437,6 +492,10 @@ class Coordinator:
         if new != self.state or reason != self.reason:
             self.history.append(Transition(t, self.state, new, reason))
         self.state, self.reason = new, reason
+
+
+def _dist(a: tuple[float, float], b: tuple[float, float]) -> float:
+    return ((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2) ** 0.5
 
 
 def _side(side: str | None) -> str:

@@ -111,7 +111,8 @@ class PlanWorker:
             kind = "update"
         p = u.path
         return PlanResult(req.seq, kind, p.found, u.changed, u.reason, p.points, p.length,
-                          p.clearance, p.message, time.perf_counter() - t0)  # fmt: skip
+                          p.clearance, p.message, time.perf_counter() - t0,
+                          escape=p.escape)  # fmt: skip
 
 
 class RoomGateway:
@@ -494,7 +495,8 @@ class RoomGateway:
 def make_planner(s: Any) -> PlanWorker:
     """The plans as the settings describe them (the gateway's worker, and a replay's)."""
     p = s.planning
-    return PlanWorker(PathKeeper(GridFrame(s.camera.cell_m), p.robot_radius_m, p.margin_m))
+    return PlanWorker(PathKeeper(GridFrame(s.camera.cell_m), p.robot_radius_m, p.margin_m,
+                                 pose_tolerance=p.pose_tolerance_m))  # fmt: skip
 
 
 def bed_shape(s: Any) -> BedShape:
@@ -509,7 +511,8 @@ def make_core(s: Any, restored: dict | None) -> RoomCore:
                      dispatch_on_onset=m.dispatch_on_onset,
                      onset_confidence=m.onset_confidence, confirm_s=m.confirm_s)  # fmt: skip
     return RoomCore(ServicePoints.from_settings(s), co, bed_shape(s), s.camera.fix_max_age_s,
-                    s.planning.revalidate_s, s.planning.max_speed_mps, restored)  # fmt: skip
+                    s.planning.revalidate_s, s.planning.max_speed_mps, restored,
+                    escape_speed=s.planning.escape_speed_mps)  # fmt: skip
 
 
 def _bed_corners(b: BedShape) -> list[tuple[float, float]]:
