@@ -396,6 +396,11 @@ def test_failures_from_different_places_are_no_stuck_and_arrival_or_reset_forget
         c.tick(t + 7.5 + 3 * k)
     assert not c.stuck
     c.reset(t + 20)
-    assert not c.stuck and c._no_paths == 0
+    assert not c.stuck
+    c.on_bed("sat_up", t + 21)
+    for k in range(c.stuck_after - 1):  # the count before the reset is forgotten
+        c.send(RobotReport(t + 22 + 3 * k, "no_path", (1.0, 1.0)))
+        c.tick(t + 24.5 + 3 * k)
+    assert not c.stuck
     # unstuck when not stuck changes nothing
-    assert c.send(RobotReport(t + 21, "unstuck")) == []
+    assert c.send(RobotReport(t + 40, "unstuck")) == []

@@ -172,7 +172,7 @@ def test_a_stuck_robot_goes_on_by_itself_when_the_way_clears() -> None:
     assert c.co.state == "TO_BASE" and len(kinds(out, SendPath)) == 1
 
 
-def test_the_tolerance_and_the_escape_speed_are_planning_options(tmp_path) -> None:
+def test_the_tolerance_escape_speed_and_stuck_rule_are_options(tmp_path) -> None:
     from host.config import ConfigError
     from host.gateway.settings import load_gateway_config
     from host.room.gateway import make_core, make_planner
@@ -182,7 +182,35 @@ def test_the_tolerance_and_the_escape_speed_are_planning_options(tmp_path) -> No
     assert (s.planning.pose_tolerance_m, s.planning.escape_speed_mps) == (0.05, 0.05)
     assert make_planner(s).keeper.pose_tolerance == 0.05
     assert make_core(s, None).escape_speed == 0.05
+    co = make_core(s, None).co
+    assert (co.stuck_after, co.stuck_near_m) == (3, 0.10)
     path = _config(tmp_path, "room", "pose_tolerance_m = 0.05 => pose_tolerance_m = 0.5")
     with pytest.raises(ConfigError) as e:
         load_gateway_config(path, "room")
     assert "planning.pose_tolerance_m = 0.5: must be at most 0.15" in e.value.reason
+    path = _config(tmp_path, "room", "stuck_after = 3 => stuck_after = 1")
+    with pytest.raises(ConfigError) as e:
+        load_gateway_config(path, "room")
+    assert "mission.stuck_after = 1: must be at least 2" in e.value.reason
+
+
+def test_escape_legs_that_do_not_get_it_out_are_bounded_then_no_path() -> None:
+    """The robot says it got there, yet the camera still sees it in the obstacle's way (a wheel
+    against the leg of a bed, say): MAX_ESCAPES legs, then a failed plan like any other."""
+    from host.room.app import MAX_ESCAPES
+
+    c, w = restarted(tolerance=0.05)
+    out = drive_for(c, w, NEAR_BED, 0.1, 0.2)
+    legs = kinds(out, SendPath)
+    for k in range(MAX_ESCAPES):
+        assert len(legs) == k + 1 and legs[-1].max_speed == 0.05 and c.co.state == "TO_BASE"
+        c.path_sent(10 + k, 0.2 + k)
+        see(c, 0.2 + k, NEAR_BED)
+        c.robot_pose({"path_id": 10 + k, "flags": FLAG_ARRIVED, "x_mm": 2380, "y_mm": 2600},
+                     0.25 + k)  # fmt: skip
+        out = run_plans(c, w, c.drain(), 0.3 + k)
+        legs += kinds(out, SendPath)
+    assert len(legs) == MAX_ESCAPES
+    assert c.co.state == "STOPPED" and c.co.reason == "OBSTACLE"
+    (failed,) = [o for o in out if isinstance(o, Log) and o.event == "plan"]
+    assert failed.reason.startswith(f"{MAX_ESCAPES} escape legs in a row")

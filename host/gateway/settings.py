@@ -166,6 +166,8 @@ def _read_room_sections(config, s):
     m.confirm_s = mi.getfloat("confirm_s", 10.0, above=0.0, maxval=600.0)
     m.calm_s = mi.getfloat("calm_s", 5.0, minval=0.0, maxval=600.0)
     m.replan_s = mi.getfloat("replan_s", 2.0, above=0.0, maxval=600.0)
+    m.stuck_after = mi.getint("stuck_after", 3, minval=2, maxval=100)
+    m.stuck_near_m = mi.getfloat("stuck_near_m", 0.10, above=0.0, maxval=2.0)
     s.mission = m
     return s
 

@@ -95,6 +95,8 @@ onset_confidence = 0.5     # ... when the bed is at least this sure
 confirm_s = 10.0           # an onset with no sit-up this long after: the robot is called back
 calm_s = 5.0               # back in bed and still this long before a held trip goes on
 replan_s = 2.0             # a blocked trip tries a new plan this often
+stuck_after = 3            # this many failed plans in a row from one place: held, with an alert,
+stuck_near_m = 0.10        # ... until the camera sees it moved this far, or the way clear
 
 # The care home's alerts (logged, shown to the live view, published over MQTT); [mqtt] needs
 # this section.  Night hours are local time and may wrap past midnight.

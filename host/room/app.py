@@ -580,7 +580,7 @@ class RoomCore:
             self._log("stuck_probe", r.message or "no path", logging.DEBUG)
 
     def _unstuck(self, now: float, why: str) -> None:
-        self._probed_map = None
+        self._probed_map, self._escapes = None, 0  # moved or freed: escapes count afresh
         self._log("unstuck", why)
         self._act(self.co.send(RobotReport(now, "unstuck", reason=why)), now)
 

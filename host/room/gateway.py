@@ -509,7 +509,8 @@ def make_core(s: Any, restored: dict | None) -> RoomCore:
     m = s.mission
     co = Coordinator(calm_s=m.calm_s, replan_s=m.replan_s,
                      dispatch_on_onset=m.dispatch_on_onset,
-                     onset_confidence=m.onset_confidence, confirm_s=m.confirm_s)  # fmt: skip
+                     onset_confidence=m.onset_confidence, confirm_s=m.confirm_s,
+                     stuck_after=m.stuck_after, stuck_near_m=m.stuck_near_m)  # fmt: skip
     return RoomCore(ServicePoints.from_settings(s), co, bed_shape(s), s.camera.fix_max_age_s,
                     s.planning.revalidate_s, s.planning.max_speed_mps, restored,
                     escape_speed=s.planning.escape_speed_mps)  # fmt: skip
