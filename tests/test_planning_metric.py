@@ -291,3 +291,50 @@ def test_a_start_deeper_in_the_body_than_the_tolerance_does_not_move() -> None:
         r"tolerance, so it does not move by itself"
     )
     assert re.fullmatch(want, path.message), path.message
+
+
+@given(seed=st.integers(0, 2**32 - 1))
+@settings(max_examples=20, deadline=None)
+def test_starts_inside_the_body_escape_only_within_the_tolerance(seed: int) -> None:
+    """Random rooms and robots: a start inside the body by more than the pose tolerance is
+    always refused, saying so; one within it is refused only when no climb leads out, and
+    otherwise planned with an escape leg that starts at the start, never loses clearance, ends
+    with the full clearance and is short; everything after it keeps the full clearance."""
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(60, 120, size=2)
+    b = np.zeros((h, w), dtype=bool)
+    b[0], b[-1], b[:, 0], b[:, -1] = True, True, True, True
+    for _ in range(rng.integers(2, 7)):
+        y, x = rng.integers(0, h), rng.integers(0, w)
+        b[y : y + rng.integers(3, 30), x : x + rng.integers(3, 30)] = True
+    radius, margin = float(rng.uniform(0.12, 0.3)), float(rng.uniform(0.03, 0.1))
+    tol = float(rng.uniform(0.02, 0.08))
+    planner = RoomPlanner(b, FRAME, robot_radius=radius, margin=margin, pose_tolerance=tol)
+    clear = planner.roadmap.clearance[1:-1, 1:-1] * CELL
+    near = np.argwhere((clear >= radius - tol) & (clear < radius) & ~b)
+    deep = np.argwhere((clear > 0) & (clear < radius - tol) & ~b)
+    goals = np.argwhere(planner.roadmap.free[1:-1, 1:-1])
+    if not len(goals):
+        return
+    gr, gc = goals[rng.integers(len(goals))]
+    goal = ((gc + 0.5) * CELL, (gr + 0.5) * CELL)
+    for r, c in deep[rng.permutation(len(deep))[:4]]:
+        path = planner.plan(((c + 0.5) * CELL, (r + 0.5) * CELL), goal)
+        assert not path.found and path.message.endswith("so it does not move by itself")
+    for r, c in near[rng.permutation(len(near))[:6]]:
+        start = ((c + rng.uniform(0.05, 0.95)) * CELL, (r + rng.uniform(0.05, 0.95)) * CELL)
+        path = planner.plan(start, goal)
+        if not path.found:
+            assert (
+                "no way out of its margin" in path.message
+                or "gap" in path.message
+                or ("walled off" in path.message)
+            ), path.message
+            continue
+        assert path.escape >= 2 and np.allclose(path.points[0], start)
+        leg = path.points[: path.escape]
+        along = [_clearance_at(planner, tuple(p)) for p in leg]
+        assert along == sorted(along)
+        assert along[-1] >= radius + margin - 1e-9
+        assert float(np.hypot(*np.diff(leg, axis=0).T).sum()) <= 2 * (margin + tol) + 6 * CELL
+        assert planner.is_clear(path.points[path.escape - 1 :])

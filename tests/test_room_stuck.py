@@ -214,3 +214,35 @@ def test_escape_legs_that_do_not_get_it_out_are_bounded_then_no_path() -> None:
     assert c.co.state == "STOPPED" and c.co.reason == "OBSTACLE"
     (failed,) = [o for o in out if isinstance(o, Log) and o.event == "plan"]
     assert failed.reason.startswith(f"{MAX_ESCAPES} escape legs in a row")
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 90.0, 180.0, -135.0])
+def test_the_robots_follower_drives_the_escape_leg_away_at_the_crawl(heading_deg: float) -> None:
+    """The leg the room sends, driven by the robot's own follower with the robot gateway's speed
+    scaling (host/robot/app.py: v and w scaled to the path's speed): whichever way the robot
+    faces, it gets to the leg's end, at most at the escape speed, and its centre is never nearer
+    the bed than where it began (a turn on the spot, or backing out, not a step towards it)."""
+    import math
+
+    from host.robot.follower import ARRIVED, PathFollower
+
+    c, w = restarted(tolerance=0.05)
+    (leg,) = kinds(drive_for(c, w, NEAR_BED, 0.1, 0.2), SendPath)
+    f = PathFollower(max_v=0.3, max_w=math.radians(60), lookahead_m=0.35, max_accel=0.3,
+                     decel=0.25, lateral_accel=0.3)  # fmt: skip
+    f.set_path([tuple(p) for p in leg.points], goal_heading=leg.goal_theta)
+    x, y, th = NEAR_BED[0], NEAR_BED[1], math.radians(heading_deg)
+    start_gap = x - 2.0  # the bed's side is the line x = 2.0 m
+    dt, t, fastest, nearest = 0.02, 0.0, 0.0, math.inf
+    while f.state != ARRIVED and t < 30.0:
+        v, om = f.update(t, (x, y, th), t, t)
+        if abs(v) > leg.max_speed:
+            k = leg.max_speed / abs(v)
+            v, om = v * k, om * k
+        x, y, th = x + v * math.cos(th) * dt, y + v * math.sin(th) * dt, th + om * dt
+        fastest, nearest = max(fastest, abs(v)), min(nearest, x - 2.0)
+        t += dt
+    assert f.state == ARRIVED, (f.state, x, y, t)
+    assert fastest <= leg.max_speed + 1e-9
+    assert nearest >= start_gap - 0.005, nearest
+    assert math.dist((x, y), tuple(leg.points[-1])) <= 0.03 + 1e-9
