@@ -278,8 +278,8 @@ def test_any_sequence_keeps_the_safety_invariants(seq) -> None:
             if a.kind == "go":
                 assert was != FAULT and c.state in (TO_BEDSIDE, TO_BASE)
                 assert not out_of_bed, "never drives while the person is getting up"
-                if was_stuck and not isinstance(ev, (Reset, RobotReport)):
-                    raise AssertionError("a stuck robot goes only when it was seen free")
+                freed = isinstance(ev, Reset) or getattr(ev, "what", "") == "unstuck"
+                assert not was_stuck or freed, "a stuck robot goes only when it was seen free"
         if was == FAULT and not isinstance(ev, Reset):
             assert c.state == FAULT and all(a.kind == "stop" for a in actions)
 
