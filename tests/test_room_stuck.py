@@ -246,3 +246,20 @@ def test_the_robots_follower_drives_the_escape_leg_away_at_the_crawl(heading_deg
     assert fastest <= leg.max_speed + 1e-9
     assert nearest >= start_gap - 0.005, nearest
     assert math.dist((x, y), tuple(leg.points[-1])) <= 0.03 + 1e-9
+
+
+def test_a_chair_pushed_against_it_mid_trip_is_escaped_slowly_too() -> None:
+    """On its way, the camera's map has a chair 3 cm into the robot's radius: the revalidation's
+    new path begins with an escape leg, which is sent alone at the crawl like a start's."""
+    here = (3.0, 1.0)
+    chair = room()
+    chair[int(0.7 / CELL) : int(1.3 / CELL), int(3.35 / CELL) : int(3.75 / CELL)] = True
+    c, w = restarted(tolerance=0.05)
+    (path,) = kinds(drive_for(c, w, here, 0.1, 0.2), SendPath)
+    assert path.max_speed == c.max_speed
+    c.path_sent(3, 0.2)
+    out = drive_for(c, w, here, 1.0, 1.1, chair)
+    assert kinds(out, PlanUpdate)
+    (leg,) = kinds(out, SendPath)
+    assert leg.max_speed == 0.05 and leg.goal_theta is None and leg.points[-1][0] < here[0]
+    assert c.co.state == "TO_BASE"

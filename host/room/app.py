@@ -400,14 +400,8 @@ class RoomCore:
         elif trip is None or r.seq != trip.seq or self.co.state not in MOVING:
             self._log("plan_dropped", "the trip it was for has changed", logging.DEBUG, seq=r.seq)
         elif r.kind == "goal":
-            if r.found and r.escape >= 2 and self._escapes < MAX_ESCAPES:
-                self._escape(trip, r)
-            elif r.found and r.escape >= 2:
-                self._log("plan", f"{MAX_ESCAPES} escape legs in a row and the camera still "
-                          "sees the robot in the obstacle's way", logging.WARNING,
-                          path_id=None, target=trip.place.name)  # fmt: skip
-                self._act(self.co.send(self._no_path_report(now, "it does not get out of the "
-                                                            "obstacle's way")), now)  # fmt: skip
+            if r.found and r.escape >= 2:
+                self._escape_or_fail(trip, r, now)
             elif r.found:
                 self._escapes = 0
                 self._out.append(SendPath(trip.seq, r.points, trip.place.theta, self.max_speed))
@@ -419,7 +413,10 @@ class RoomCore:
                           took_s=round(r.took_s, 4))  # fmt: skip
                 self._act(self.co.send(self._no_path_report(now, r.message)), now)
         elif r.changed:  # an update: the path ahead is blocked (or a much shorter one opened)
-            if r.found:
+            if r.found and r.escape >= 2:  # pushed into its radius (a chair against it)
+                self._escape_or_fail(trip, r, now)
+            elif r.found:
+                self._escapes = 0
                 self._out.append(SendPath(trip.seq, r.points, trip.place.theta, self.max_speed))
                 self._plan_info = (r, "replan")
             else:
@@ -527,9 +524,16 @@ class RoomCore:
         where = (self.fix[1], self.fix[2]) if self.fix is not None else None
         return RobotReport(now, "no_path", where, why)
 
-    def _escape(self, trip: Trip, r: PlanResult) -> None:
+    def _escape_or_fail(self, trip: Trip, r: PlanResult, now: float) -> None:
         """Send the escape leg alone, slowly and with no turn at its end; the rest is planned
-        when the robot reports it there (robot_pose)."""
+        when the robot reports it there (robot_pose).  MAX_ESCAPES in a row: a failed plan."""
+        if self._escapes >= MAX_ESCAPES:
+            self._log("plan", f"{MAX_ESCAPES} escape legs in a row and the camera still sees "
+                      "the robot in the obstacle's way", logging.WARNING, path_id=None,
+                      target=trip.place.name)  # fmt: skip
+            why = "it does not get out of the obstacle's way"
+            self._act(self.co.send(self._no_path_report(now, why)), now)
+            return
         self._escapes += 1
         trip.escaping = True
         leg = np.asarray(r.points[: r.escape])
