@@ -16,7 +16,7 @@ from host.planning.dynamic import PathKeeper
 from host.planning.grid import GridFrame
 from host.radio.telemetry import FLAG_ARRIVED
 from host.room.alerts import ROBOT_STUCK, Alerts
-from host.room.app import Log, PlanGoal, PlanUpdate, RoomCore, SendPath
+from host.room.app import ESCAPE_LEG_M, Log, PlanGoal, PlanUpdate, RoomCore, SendPath, escape_leg
 from host.room.coordinator import STUCK_REASON, Coordinator
 from host.room.gateway import PlanWorker
 from host.room.service_point import ServicePoints
@@ -25,6 +25,13 @@ from tests.test_room_gateway_core import BASE, BED, CELL, LEFT, RIGHT, kinds, ro
 RESTORED = {"state": "TO_BASE", "target": "base", "side": "", "reason": "the person closed it"}
 NEAR_BED = (2.33, 2.6)  # 0.33 m from the bed's side (x = 2.0 m): 2 cm inside the robot's body
 IN_BED = (2.28, 2.6)  # 0.28 m: 7 cm inside, more than the 5 cm tolerance
+
+
+def bed_gap(p) -> float:
+    """The distance from a point to the bed of room() (x < 2.0 m, 1.8 m <= y < 3.4 m)."""
+    dx = max(0.0, float(p[0]) - 2.0)
+    dy = max(0.0, 1.8 - float(p[1]), float(p[1]) - 3.4)
+    return float(np.hypot(dx, dy))
 
 
 def worker(tolerance: float) -> PlanWorker:
@@ -112,9 +119,11 @@ def test_within_the_tolerance_it_creeps_out_slowly_then_goes_on() -> None:
     (leg,) = kinds(out, SendPath)
     assert leg.max_speed == 0.05 and leg.goal_theta is None
     assert np.allclose(leg.points[0], NEAR_BED)
-    assert leg.points[-1][0] > NEAR_BED[0] + 0.03  # away from the bed, on the start's -x side
-    assert abs(leg.points[-1][1] - NEAR_BED[1]) <= CELL
-    assert float(np.hypot(*np.diff(leg.points, axis=0).T).sum()) <= 0.12
+    assert leg.points[1][0] > NEAR_BED[0] + 0.03  # first away from the bed (the start's -x)
+    assert abs(leg.points[1][1] - NEAR_BED[1]) <= CELL
+    # ... and on along the path to ESCAPE_LEG_M, where the robot's follower ends a path well
+    assert float(np.hypot(*np.diff(leg.points, axis=0).T).sum()) == pytest.approx(ESCAPE_LEG_M)
+    assert all(bed_gap(p) >= bed_gap(NEAR_BED) - 1e-9 for p in leg.points)
     (esc,) = [o for o in out if isinstance(o, Log) and o.event == "escape"]
     assert "inside its own radius" in esc.reason and esc.fields["speed_mps"] == 0.05
     c.path_sent(7, 0.2)
@@ -216,7 +225,7 @@ def test_escape_legs_that_do_not_get_it_out_are_bounded_then_no_path() -> None:
     assert failed.reason.startswith(f"{MAX_ESCAPES} escape legs in a row")
 
 
-@pytest.mark.parametrize("heading_deg", [0.0, 90.0, 180.0, -135.0])
+@pytest.mark.parametrize("heading_deg", range(-180, 180, 15))
 def test_the_robots_follower_drives_the_escape_leg_away_at_the_crawl(heading_deg: float) -> None:
     """The leg the room sends, driven by the robot's own follower with the robot gateway's speed
     scaling (host/robot/app.py: v and w scaled to the path's speed): whichever way the robot
@@ -232,7 +241,7 @@ def test_the_robots_follower_drives_the_escape_leg_away_at_the_crawl(heading_deg
                      decel=0.25, lateral_accel=0.3)  # fmt: skip
     f.set_path([tuple(p) for p in leg.points], goal_heading=leg.goal_theta)
     x, y, th = NEAR_BED[0], NEAR_BED[1], math.radians(heading_deg)
-    start_gap = x - 2.0  # the bed's side is the line x = 2.0 m
+    start_gap = bed_gap((x, y))
     dt, t, fastest, nearest = 0.02, 0.0, 0.0, math.inf
     while f.state != ARRIVED and t < 30.0:
         v, om = f.update(t, (x, y, th), t, t)
@@ -240,7 +249,7 @@ def test_the_robots_follower_drives_the_escape_leg_away_at_the_crawl(heading_deg
             k = leg.max_speed / abs(v)
             v, om = v * k, om * k
         x, y, th = x + v * math.cos(th) * dt, y + v * math.sin(th) * dt, th + om * dt
-        fastest, nearest = max(fastest, abs(v)), min(nearest, x - 2.0)
+        fastest, nearest = max(fastest, abs(v)), min(nearest, bed_gap((x, y)))
         t += dt
     assert f.state == ARRIVED, (f.state, x, y, t)
     assert fastest <= leg.max_speed + 1e-9
@@ -261,5 +270,13 @@ def test_a_chair_pushed_against_it_mid_trip_is_escaped_slowly_too() -> None:
     out = drive_for(c, w, here, 1.0, 1.1, chair)
     assert kinds(out, PlanUpdate)
     (leg,) = kinds(out, SendPath)
-    assert leg.max_speed == 0.05 and leg.goal_theta is None and leg.points[-1][0] < here[0]
+    assert leg.max_speed == 0.05 and leg.goal_theta is None and leg.points[1][0] < here[0]
     assert c.co.state == "TO_BASE"
+
+
+def test_the_slow_leg_goes_on_along_the_path_to_its_length() -> None:
+    pts = np.array([(0.0, 0.0), (0.02, 0.0), (0.04, 0.0), (0.04, 1.0), (2.0, 1.0)])
+    leg = escape_leg(pts, 3, 0.5)
+    assert np.allclose(leg, [(0.0, 0.0), (0.02, 0.0), (0.04, 0.0), (0.04, 0.46)])
+    assert np.array_equal(escape_leg(pts, 3, 0.03), pts[:3])  # never short of the escape
+    assert np.array_equal(escape_leg(pts, 3, 5.0), pts)  # a short trip: all of it

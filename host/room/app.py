@@ -60,6 +60,10 @@ ROBOT_SILENT_S = 2.0  # no ROBOT_POSE this long while a trip is under way: the l
 PERSON_KNOWN = 0x01
 PERSON_IN_BED = 0x02
 MAX_ESCAPES = 3  # escape legs in a row (each from a stale fix, say) before it counts as no path
+# The slow leg goes on along the path to at least this length: the robot's follower (lookahead
+# 0.35 m) ends a path of a few cm badly when it starts facing across it (it circles the end from
+# some headings: tests/test_room_stuck.py drives it), and ends a longer one cleanly.
+ESCAPE_LEG_M = 0.5
 IN_BED_EVENTS = ("in_bed", "lying", "sitting_up_started", "sitting_up_cancelled", "sat_up",
                  "lay_down", "restless", "bed_exit_imminent")  # fmt: skip
 
@@ -535,10 +539,14 @@ class RoomCore:
             self._act(self.co.send(self._no_path_report(now, why)), now)
             return
         self._escapes += 1
-        trip.escaping = True
-        leg = np.asarray(r.points[: r.escape])
+        leg = escape_leg(np.asarray(r.points, dtype=float), r.escape, ESCAPE_LEG_M)
         speed = min(self.escape_speed, self.max_speed)
-        self._out.append(SendPath(trip.seq, leg, None, speed))
+        if len(leg) == len(r.points) and np.array_equal(leg, r.points):
+            # the whole trip is hardly longer than the leg: all of it at the crawl
+            self._out.append(SendPath(trip.seq, leg, trip.place.theta, speed))
+        else:
+            trip.escaping = True
+            self._out.append(SendPath(trip.seq, leg, None, speed))
         self._log("escape", "the camera puts the robot inside its own radius of an obstacle "
                   "(within its pose tolerance): out of it slowly first, straight away from it",
                   logging.WARNING, start=[round(float(v), 3) for v in leg[0]],
@@ -630,3 +638,17 @@ class RoomCore:
         else:
             camera = {"last_fix": "the robot has not been seen"}
         return {"mission": mission, "bed": bed, "camera": camera}
+
+
+def escape_leg(points: np.ndarray, escape: int, min_len: float) -> np.ndarray:
+    """The path's first `escape` points, and on along it to `min_len` from its start (a point cut
+    into the segment where that falls); the whole path when it is no longer than that."""
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    run = np.concatenate([[0.0], np.cumsum(seg)])
+    if run[-1] <= min_len + 1e-9 or escape >= len(points):
+        return points
+    k = int(np.searchsorted(run, min_len))  # run[k - 1] < min_len <= run[k]
+    if k < escape:
+        return points[:escape]
+    cut = points[k - 1] + (points[k] - points[k - 1]) * (min_len - run[k - 1]) / seg[k - 1]
+    return np.concatenate([points[:k], cut[None, :]])
