@@ -250,3 +250,91 @@ def test_starts_in_the_margin_escape_and_starts_in_the_body_never_do(seed: int) 
         assert planner.is_clear(rest)
         # the climb is at most the margin's width over a cell's diagonal each step, and some
         assert float(np.hypot(*np.diff(lead, axis=0).T).sum()) <= 2 * margin + 6 * CELL
+
+
+# -- a start a few cm inside the body: the camera's error near a wall -----------------------------
+def test_a_start_just_inside_the_body_escapes_slowly_within_the_pose_tolerance() -> None:
+    """The fault seen end to end: the base coasted to rest with its centre 0.34 m from the bed
+    (radius 0.35 + margin 0.05).  Within the camera's 5 cm pose tolerance the path begins with
+    a climb straight away from the bed, marked as the escape leg, and keeps the full clearance
+    after it; without a tolerance the same start is refused as before."""
+    start = (1.93, 3.1)  # the bed's foot is at x = 1.6 m: 0.33 m
+    strict = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05)
+    assert 0.32 <= _clearance_at(strict, start) < 0.35
+    refused = strict.plan(start, (0.6, 1.0))
+    assert not refused.found and "the robot needs 0.40 m" in refused.message
+    planner = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05, pose_tolerance=0.05)
+    path = planner.plan(start, (0.6, 1.0))
+    assert path.found, path.message
+    assert np.allclose(path.points[0], start) and np.allclose(path.points[-1], (0.6, 1.0))
+    assert path.escape >= 2
+    leg = path.points[: path.escape]
+    assert _clearance_at(planner, tuple(leg[-1])) >= 0.40 - 1e-9  # out of the margin too
+    assert np.all(np.diff(leg[:, 0]) > 0)  # every step away from the bed (-x of the start)
+    assert np.allclose(leg[:, 1], start[1], atol=CELL)  # straight out, not along the bed
+    clear = [_clearance_at(planner, tuple(p)) for p in leg]
+    assert clear == sorted(clear)  # up the clearance, never back towards the bed
+    assert float(np.hypot(*np.diff(leg, axis=0).T).sum()) <= 0.10  # a few cm
+    assert planner.is_clear(path.points[path.escape - 1 :])
+    # a start already clear of the body has no slow leg
+    assert planner.plan((1.97, 3.1), (0.6, 1.0)).escape == 0
+    assert planner.plan((1.0, 2.0), (0.6, 1.0)).escape == 0
+
+
+def test_a_start_deeper_in_the_body_than_the_tolerance_does_not_move() -> None:
+    planner = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05, pose_tolerance=0.05)
+    path = planner.plan((1.88, 3.1), (0.6, 1.0))  # 0.28 m from the bed: 7 cm inside the body
+    assert not path.found and path.escape == 0
+    want = (
+        r"no path: the start \(1\.88, 3\.10\) is 0\.2[789] m from an obstacle, the robot needs "
+        r"0\.40 m: 0\.0[678] m inside the robot's body, more than the camera's 0\.05 m pose "
+        r"tolerance, so it does not move by itself"
+    )
+    assert re.fullmatch(want, path.message), path.message
+
+
+@given(seed=st.integers(0, 2**32 - 1))
+@settings(max_examples=20, deadline=None)
+def test_starts_inside_the_body_escape_only_within_the_tolerance(seed: int) -> None:
+    """Random rooms and robots: a start inside the body by more than the pose tolerance is
+    always refused, saying so; one within it is refused only when no climb leads out, and
+    otherwise planned with an escape leg that starts at the start, never loses clearance, ends
+    with the full clearance and is short; everything after it keeps the full clearance."""
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(60, 120, size=2)
+    b = np.zeros((h, w), dtype=bool)
+    b[0], b[-1], b[:, 0], b[:, -1] = True, True, True, True
+    for _ in range(rng.integers(2, 7)):
+        y, x = rng.integers(0, h), rng.integers(0, w)
+        b[y : y + rng.integers(3, 30), x : x + rng.integers(3, 30)] = True
+    radius, margin = float(rng.uniform(0.12, 0.3)), float(rng.uniform(0.03, 0.1))
+    tol = float(rng.uniform(0.02, 0.08))
+    planner = RoomPlanner(b, FRAME, robot_radius=radius, margin=margin, pose_tolerance=tol)
+    clear = planner.roadmap.clearance[1:-1, 1:-1] * CELL
+    near = np.argwhere((clear >= radius - tol) & (clear < radius) & ~b)
+    deep = np.argwhere((clear > 0) & (clear < radius - tol) & ~b)
+    goals = np.argwhere(planner.roadmap.free[1:-1, 1:-1])
+    if not len(goals):
+        return
+    gr, gc = goals[rng.integers(len(goals))]
+    goal = ((gc + 0.5) * CELL, (gr + 0.5) * CELL)
+    for r, c in deep[rng.permutation(len(deep))[:4]]:
+        path = planner.plan(((c + 0.5) * CELL, (r + 0.5) * CELL), goal)
+        assert not path.found and path.message.endswith("so it does not move by itself")
+    for r, c in near[rng.permutation(len(near))[:6]]:
+        start = ((c + rng.uniform(0.05, 0.95)) * CELL, (r + rng.uniform(0.05, 0.95)) * CELL)
+        path = planner.plan(start, goal)
+        if not path.found:
+            assert (
+                "no way out of its margin" in path.message
+                or "gap" in path.message
+                or ("walled off" in path.message)
+            ), path.message
+            continue
+        assert path.escape >= 2 and np.allclose(path.points[0], start)
+        leg = path.points[: path.escape]
+        along = [_clearance_at(planner, tuple(p)) for p in leg]
+        assert along == sorted(along)
+        assert along[-1] >= radius + margin - 1e-9
+        assert float(np.hypot(*np.diff(leg, axis=0).T).sum()) <= 2 * (margin + tol) + 6 * CELL
+        assert planner.is_clear(path.points[path.escape - 1 :])

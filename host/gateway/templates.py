@@ -85,6 +85,9 @@ robot_radius_m = 0.35  # half the robot's width, bumpers included
 margin_m = 0.05        # kept clear beyond the radius
 revalidate_s = 0.5     # how often a new obstacle map re-checks the path ahead while driving
 max_speed_mps = 0.3    # sent with every path (the robot slows further near the person)
+pose_tolerance_m = 0.05  # the camera's fix may put the robot this far into an obstacle: it
+                         # creeps out of it first; deeper, it does not move by itself
+escape_speed_mps = 0.05  # ... at this speed
 
 [mission]
 dispatch_on_onset = true   # set off as a sit-up begins, not only once it is done
@@ -92,6 +95,8 @@ onset_confidence = 0.5     # ... when the bed is at least this sure
 confirm_s = 10.0           # an onset with no sit-up this long after: the robot is called back
 calm_s = 5.0               # back in bed and still this long before a held trip goes on
 replan_s = 2.0             # a blocked trip tries a new plan this often
+stuck_after = 3            # this many failed plans in a row from one place: held, with an alert,
+stuck_near_m = 0.10        # ... until the camera sees it moved this far, or the way clear
 
 # The care home's alerts (logged, shown to the live view, published over MQTT); [mqtt] needs
 # this section.  Night hours are local time and may wrap past midnight.

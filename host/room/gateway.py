@@ -138,7 +138,7 @@ class PlanWorker:
         p = u.path
         return PlanResult(req.seq, kind, p.found, u.changed, u.reason, p.points, p.length,
                           p.clearance, p.message, time.perf_counter() - t0,
-                          req.slot)  # fmt: skip
+                          req.slot, escape=p.escape)  # fmt: skip
 
 
 class RoomGateway:
@@ -542,7 +542,8 @@ class RoomGateway:
 def make_planner(s: Any) -> PlanWorker:
     """The plans as the settings describe them (the gateway's worker, and a replay's)."""
     p = s.planning
-    return PlanWorker(PathKeeper(GridFrame(s.camera.cell_m), p.robot_radius_m, p.margin_m))
+    return PlanWorker(PathKeeper(GridFrame(s.camera.cell_m), p.robot_radius_m, p.margin_m,
+                                 pose_tolerance=p.pose_tolerance_m))  # fmt: skip
 
 
 def bed_shape(s: Any) -> BedShape:
@@ -555,10 +556,11 @@ def make_core(s: Any, restored: dict | None) -> RoomCore:
     m = s.mission
     co = Coordinator(calm_s=m.calm_s, replan_s=m.replan_s,
                      dispatch_on_onset=m.dispatch_on_onset,
-                     onset_confidence=m.onset_confidence, confirm_s=m.confirm_s)  # fmt: skip
+                     onset_confidence=m.onset_confidence, confirm_s=m.confirm_s,
+                     stuck_after=m.stuck_after, stuck_near_m=m.stuck_near_m)  # fmt: skip
     return RoomCore(ServicePoints.from_settings(s), co, bed_shape(s), s.camera.fix_max_age_s,
                     s.planning.revalidate_s, s.planning.max_speed_mps, restored,
-                    keep_ready=True)  # fmt: skip
+                    keep_ready=True, escape_speed=s.planning.escape_speed_mps)  # fmt: skip
 
 
 def _bed_corners(b: BedShape) -> list[tuple[float, float]]:
