@@ -84,7 +84,7 @@ def replay_old(night: Night, frames: list[dict], what: str) -> None:
     accepted (each refusal counted: `status --json`), and the base does not move for it."""
     old = data_frames(frames)[-REPLAY_MAX:]
     before = {s: night.radio_counters(s) for s in ("room", "robot")}
-    x0 = night.truth()["robot"]
+    x0, parked = night.truth()["robot"], night.mission().startswith("AT_")
     sent = {"robot": night.replay(old, "xbee_room", True),
             "room": night.replay(old, "xbee_robot", False)}  # fmt: skip
     assert sent["robot"] >= 3 and sent["room"] >= 3, (what, sent)
@@ -97,7 +97,8 @@ def replay_old(night: Night, frames: list[dict], what: str) -> None:
               f"{after['stale_session'] - before[side]['stale_session']})")  # fmt: skip
         assert refused(after) - refused(before[side]) >= sent[side], (what, side, after)
     x1 = night.truth()["robot"]
-    if night.mission().startswith("AT_"):
+    # Parked before and after (a trip that ends during the replay drives legitimately).
+    if parked and night.mission().startswith("AT_"):
         assert dist((x0["x"], x0["y"]), (x1["x"], x1["y"])) < 0.01, "moved for a replayed frame"
 
 
