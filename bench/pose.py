@@ -223,7 +223,7 @@ FIRST_TAUS = (0.4, 1.0, 1.5)  # s after a movement begins
 
 
 def first_seconds(night: Night) -> dict:
-    """What each kind of movement does to the four loads in its first 1.5 s (issue 13's "is there
+    """What each kind of movement does to the four loads in its first 1.5 s ("is there
     an earlier sign of a sit-up"): per kind and time since the movement began, the 95th
     percentile of the total load's change (mean over 0.3 s, share of the load before), of the
     largest cell's rate of change (share of the load per second), and the median footward

@@ -51,7 +51,7 @@ CODE = re.compile(r"```.*?```|`[^`\n]*`|<!--.*?-->", re.S)
 # an entry covers a figure where the README has the entry's words around it.
 SPEC: dict[str, str] = {
     "the 3° that counts as moving": "demo/run.py's turn threshold for the base moving",
-    "6 % of the load": "the onset detector's edge branch: its load-drop threshold (host/pose/onset.py)",
+    "6 % of the load": "the onset detector's edge branch: load-drop threshold (host/pose/onset.py)",
     "6 % of the bed's load": "the onset detector's edge branch: its load-drop threshold",
     "at most 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",
     "waits up to 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",
@@ -138,7 +138,7 @@ SPEC: dict[str, str] = {
 
 # Figures a test measures (and prints) but does not yet hold by name with the `held` fixture,
 # and no bench section produces: as written, and the test that measures each.  Not facts: the
-# list of what is left to move to a `held` tag or a bench section (issue 15).  Nothing may be
+# list of what is left to move to a `held` tag or a bench section.  Nothing may be
 # added to it; a figure the README starts to state is tagged instead.
 TESTED: dict[str, str] = {
     # the firmware's sizes (avr-size, printed by `make firmware`)

@@ -1,4 +1,4 @@
-"""Bed pose and bed events from four load cells (issue 6).
+"""Bed pose and bed events from four load cells.
 
 Pipeline: raw counts -> `calibration` (tare, gain, auto re-tare, drift) -> kg per leg ->
 `features` over sliding `windows` -> a classifier (`bayes` or `fuzzy`, wrapped in `model`, saved as
@@ -27,7 +27,7 @@ extra class never raises `sat_up` or `lay_down`.
 # The five in-bed poses of the must-show (the paper's five, in our words).
 POSES = ("lying", "reclining", "sitting_up", "sitting_leg_up", "sitting")
 
-# What the mission needs to know (issue 13): it never needs one leg up from two.
+# What the mission needs to know: it never needs one leg up from two.
 MISSION_CLASS = {
     "lying": "lying",
     "reclining": "reclining",

@@ -20,7 +20,7 @@ pillow, so this turns a shift into a fraction of body size: tall and short peopl
 - one movement energy (mean over the cells) instead of four per-cell energies: the four rise and
   fall together, and naive Bayes counted that one fact four times.
 
-"relative-v3" (the default since issue 13) is relative-v2 plus the signed sideways shift `du`
+"relative-v3" (the default) is relative-v2 plus the signed sideways shift `du`
 (towards the sleeper's right, as a fraction of the bed's width, against their own lying
 baseline): which side a person lies or sits up on is what decides which bedside the nightstand
 goes to, and lying on the left and on the right look alike once the shift is unsigned.  `abs_du`

@@ -1,6 +1,6 @@
 """From subjects' samples to a feature table: windows, per-subject baselines, features.
 
-The enrolment protocol (issue 13): a relative feature set measures each person against their own
+The enrolment protocol: a relative feature set measures each person against their own
 lying baseline, and that baseline is taken the way a caregiver would enrol a person: the first
 `enrol_s` seconds of their first `baseline_label` segment.  Every window that shares a sample with
 those seconds is left out of the table, so no score is ever taken on data the baseline saw.  The

@@ -8,7 +8,7 @@ path to a named place (and, for the bedside, the side of the bed), or stop the b
 one state variable, `state`, whose values are the radio catalog's `MissionState` names; an input
 that makes no sense raises `CoordinatorError` with a `reason`.
 
-Dispatch on the onset (issue 13): `SittingUpStarted` (the person is still moving) may send the
+Dispatch on the onset: `SittingUpStarted` (the person is still moving) may send the
 nightstand on its way at once, which saves the seconds a sit-up takes.  Until `SatUp` confirms
 it, that trip is tentative: if the person lies back down instead (`LayDown`,
 `SittingUpCancelled`, `Lying`), or nothing confirms it within `confirm_s`, the nightstand is

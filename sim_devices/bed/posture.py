@@ -168,7 +168,7 @@ def sitting_leg_up(person: Person, bed: Bed, rng: np.random.Generator) -> Postur
     """Sitting upright in bed with one knee drawn up, its foot flat on the mattress.
 
     The thigh's elevation is 45-65 deg: a typical knee flexion for "one leg up" while sitting
-    (issue 13 decided this for realism; 70-85 deg, as before, is a knee drawn up tight).
+    (decided for realism; 70-85 deg, as before, is a knee drawn up tight).
     """
     return replace(
         sitting_up(person, bed, rng),
