@@ -1,5 +1,5 @@
 """SerialPort (host/robot/mpy_port.py), the MicroPython main loop's serial port, run on CPython
-on a pty: reads, raw writes, a hang-up, the reopening backoff, a bad baud."""
+on a pty: reads, raw writes, a hang-up, the reopening backoff, a bad baud, write_now."""
 
 from __future__ import annotations
 
@@ -49,3 +49,18 @@ def test_serial_port_on_cpython_reads_writes_and_reopens_after_hangup(tmp_path):
 def test_serial_port_refuses_an_unknown_baud():
     with pytest.raises(ValueError, match="baud = 12345"):
         SerialPort("/dev/null", 12345)
+
+
+def test_write_now_writes_at_once_and_says_false_when_down(tmp_path):
+    """write_now (the SIGINT path's STOP): the bytes, raw, in one write; False on a closed port."""
+    master, slave = pty.openpty()
+    try:
+        port = SerialPort(os.ttyname(slave), 9600)
+        assert port.maintain(0.0)
+        assert port.write_now(b"\xfa\xfb\x03\x1d\x00\x1d")
+        assert os.read(master, 20) == b"\xfa\xfb\x03\x1d\x00\x1d"
+        port.close()
+        assert port.write_now(b"x") is False
+    finally:
+        os.close(master)
+        os.close(slave)

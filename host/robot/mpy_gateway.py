@@ -13,6 +13,7 @@ import time
 from host.boards.session import READY, BoardSession, Fault, NoHello, StateChanged
 from host.radio.endpoint import ROBOT_LINK_ID, ROOM_LINK_ID, PeerLearningEndpoint
 from protocol.wire import messages as M
+from protocol.wire import p2os
 from protocol.wire import xbee as X
 
 from .app import RobotApp, Send
@@ -46,6 +47,8 @@ STATUS_FORMAT = 1
 STATUS_PERIOD_S = 0.5
 PASS_S = 0.05  # the longest wait in poll(): BaseSession wants a poll at least this often
 BOARD_BAUD = 115200
+# SIGINT's first write, built once: STOP and CLOSE (see Gateway._halt).
+_STOP_CLOSE = p2os.stop() + p2os.close()
 
 
 class Gateway:
@@ -95,6 +98,7 @@ class Gateway:
         self.max_pass_s = 0.0
         self.peak = 0  # the most the heap held (after a collection), sampled with the status
         self._alloc0 = None  # (bytes allocated, passes) at the first status: the loop's rate
+        self.sigint = 0
         self.app.base_connecting(clock())
 
     # -- the state directory ---------------------------------------------------------------------
@@ -315,22 +319,62 @@ class Gateway:
                 return
 
     def stop(self, why):
-        """The base gets STOP (and CLOSE) before anything else is taken down."""
+        """The base gets STOP (and CLOSE) before anything else is taken down.
+
+        Each step runs to its end whatever further SIGINTs arrive (an impatient second Ctrl-C):
+        after one, STOP + CLOSE go out again (_halt) and the step is run again (each may be); a
+        step that fails is logged and passed over, so that the status still tells why."""
         now = clock()
-        try:
-            self.app.shutdown(now, why)
-            self.apply(now)
-        finally:
-            self.base.write(self.session.close(now), 500, now)
-            self.log.event("base_stopped", why)
-            self.radio.write(self.ep.poll(now), 200, now)  # the last MISSION_STATE
-            for port in self.ports:
-                port.close()
-            self.write_status(now, stopped=why)
+        steps = (self._stop_app, self._close_base, self._stop_radio, self._stop_status)
+        i = 0
+        while True:  # (a `while i < n` test would be a place outside the try to raise in)
             try:
-                os.remove(self.lock)
-            except OSError:
-                pass
+                while i < len(steps):
+                    try:
+                        steps[i](now, why)
+                    except Exception as e:  # any doubt: the next step still runs
+                        self.log.event("stop_error", repr(e), 40, step=i)
+                    i += 1
+                return
+            except KeyboardInterrupt:
+                self.sigint += 1
+                self._halt()
+
+    def _stop_app(self, now, why):
+        self.app.shutdown(now, why)
+        self.apply(now)
+
+    def _close_base(self, now, why):
+        self.base.write(self.session.close(now), 500, now)
+        self.log.event("base_stopped", why)
+
+    def _stop_radio(self, now, why):
+        self.radio.write(self.ep.poll(now), 200, now)  # the last MISSION_STATE
+        for port in self.ports:
+            port.close()
+
+    def _stop_status(self, now, why):
+        self.write_status(now, stopped=why)
+        try:
+            os.remove(self.lock)
+        except OSError:
+            pass
+
+    def _halt(self):
+        """SIGINT's first act: STOP + CLOSE to the base from prebuilt bytes, before anything else.
+
+        MicroPython's unix port (MICROPY_ASYNC_KBD_INTR, the default of its threaded builds)
+        raises KeyboardInterrupt by a longjmp out of the signal handler, out of whatever C code
+        runs at that instant, past the `try` around it.  Out of a collection it leaves the heap
+        locked (every allocation then fails: the stop died silently, no STOP sent, about one SIGINT
+        in six mid-drive), so nothing here allocates before the STOP has gone out, and a heap left
+        locked is unlocked by a whole collection (collecting every time instead crashed the process
+        after the STOP in 3 of 16 trials)."""
+        self.base.write_now(_STOP_CLOSE)
+        try:
+            bytearray(1)  # the heap is usable, or a collection cut short left it locked:
+        except MemoryError:
+            gc.collect()  # a whole one ends unlocking it
 
     def run(self):
         self.log.event(
@@ -348,7 +392,8 @@ class Gateway:
             while True:
                 self.step()
         except KeyboardInterrupt:
-            pass
+            self.sigint = 1
+            self._halt()
         except Exception as e:  # any doubt: the base stops, then the error is told
             why = "error: %r" % (e,)
             rc = 1
@@ -359,7 +404,11 @@ class Gateway:
                 import traceback
 
                 traceback.print_exc()
-        self.stop(why)
+        try:
+            self.stop(why)
+        except KeyboardInterrupt:  # one more in the few steps stop() cannot cover
+            self.sigint += 1
+            self._halt()
         self.log.event(
             "stopped",
             why,
@@ -368,5 +417,6 @@ class Gateway:
             passes=self.passes,
             alloc_per_pass=self.alloc_per_pass(),
             max_pass_ms=round(self.max_pass_s * 1000, 1),
+            sigints=self.sigint,
         )
         return rc

@@ -31,9 +31,12 @@ and the last log line report the heap's peak (live bytes after a collection, sam
 status) and the loop's longest pass.
 
 Stopping: SIGINT (KeyboardInterrupt) or an exception stops the base (STOP + CLOSE), sends the
-last MISSION_STATE, closes the ports and writes the last status.  MicroPython's unix port has no
-`signal` module, so SIGTERM cannot be caught: stop it with SIGINT (systemd: KillSignal=SIGINT);
-a SIGTERM or SIGKILL leaves the base to its own 2 s watchdog, as a crash would.
+last MISSION_STATE, closes the ports and writes the last status.  On SIGINT the STOP + CLOSE go out
+first, from prebuilt bytes, without allocating: the unix port raises KeyboardInterrupt by a
+longjmp out of whatever C code runs (Gateway._halt); a second SIGINT during the stop sends them
+again and the stop goes on.  MicroPython's unix port has no `signal` module, so SIGTERM cannot be
+caught and SIGINT can be neither blocked nor deferred: stop it with SIGINT (systemd:
+KillSignal=SIGINT); a SIGTERM or SIGKILL leaves the base to its own 2 s watchdog, as a crash would.
 Differences from the CPython gateway (the port has no fcntl, fsync or getpid): the state
 directory's lock is a pid file checked against /proc, state files are written by rename without
 fsync, device URLs (spy://, socket://) are not supported, only paths.

@@ -215,6 +215,19 @@ class SerialPort:
             return False
         return True
 
+    def write_now(self, data):
+        """One write straight to the device: no poll(), nothing allocated (the SIGINT path, when
+        the heap may be locked).  Can block only while the kernel's buffer is full; False if the
+        port is down or the write failed (the port is left as it is)."""
+        f = self._f
+        if f is None:
+            return False
+        try:
+            f.write(data)
+        except _ERRORS:
+            return False
+        return True
+
     def close(self):
         self._drop()
         self.last_error = "closed"
