@@ -4,7 +4,7 @@ with one SIGINT or two (an impatient double Ctrl-C), and the process ends.
 
 What is not asserted, only counted: a clean stop (rc 0, `stopped` logged, status.json says why).
 MicroPython's unix port raises KeyboardInterrupt by a longjmp out of the signal handler, out of
-whatever C code runs at that instant; before the fix about one SIGINT in six left the heap locked
+whatever C code runs at that instant; before the fix 3 SIGINTs in 16 mid-drive left the heap locked
 and the gateway died silently without sending STOP.  Now the STOP + CLOSE go out first from
 prebuilt bytes (Gateway._halt), but the rest of the stop runs on whatever the jump left: now and
 then a corrupted heap (a stop step fails with a nonsense TypeError) or a crash after the STOP.

@@ -325,13 +325,12 @@ class Gateway:
         after one, STOP + CLOSE go out again (_halt) and the step is run again (each may be); a
         step that fails is logged and passed over, so that the status still tells why."""
         now = clock()
-        steps = (self._stop_app, self._close_base, self._stop_radio, self._stop_status)
         i = 0
         while True:  # (a `while i < n` test would be a place outside the try to raise in)
             try:
-                while i < len(steps):
+                while i < 4:
                     try:
-                        steps[i](now, why)
+                        self._stop_step(i, now, why)
                     except Exception as e:  # any doubt: the next step still runs
                         self.log.event("stop_error", repr(e), 40, step=i)
                     i += 1
@@ -340,25 +339,23 @@ class Gateway:
                 self.sigint += 1
                 self._halt()
 
-    def _stop_app(self, now, why):
-        self.app.shutdown(now, why)
-        self.apply(now)
-
-    def _close_base(self, now, why):
-        self.base.write(self.session.close(now), 500, now)
-        self.log.event("base_stopped", why)
-
-    def _stop_radio(self, now, why):
-        self.radio.write(self.ep.poll(now), 200, now)  # the last MISSION_STATE
-        for port in self.ports:
-            port.close()
-
-    def _stop_status(self, now, why):
-        self.write_status(now, stopped=why)
-        try:
-            os.remove(self.lock)
-        except OSError:
-            pass
+    def _stop_step(self, i, now, why):
+        if i == 0:
+            self.app.shutdown(now, why)
+            self.apply(now)
+        elif i == 1:
+            self.base.write(self.session.close(now), 500, now)
+            self.log.event("base_stopped", why)
+        elif i == 2:
+            self.radio.write(self.ep.poll(now), 200, now)  # the last MISSION_STATE
+            for port in self.ports:
+                port.close()
+        else:
+            self.write_status(now, stopped=why)
+            try:
+                os.remove(self.lock)
+            except OSError:
+                pass
 
     def _halt(self):
         """SIGINT's first act: STOP + CLOSE to the base from prebuilt bytes, before anything else.
@@ -366,10 +363,10 @@ class Gateway:
         MicroPython's unix port (MICROPY_ASYNC_KBD_INTR, the default of its threaded builds)
         raises KeyboardInterrupt by a longjmp out of the signal handler, out of whatever C code
         runs at that instant, past the `try` around it.  Out of a collection it leaves the heap
-        locked (every allocation then fails: the stop died silently, no STOP sent, about one SIGINT
-        in six mid-drive), so nothing here allocates before the STOP has gone out, and a heap left
-        locked is unlocked by a whole collection (collecting every time instead crashed the process
-        after the STOP in 3 of 16 trials)."""
+        locked (every allocation then fails: the stop died silently, no STOP sent, in 3 of 16
+        SIGINTs mid-drive), so nothing here allocates before the STOP has gone out, and a heap
+        left locked is unlocked by a whole collection (collecting every time instead crashed the
+        process after the STOP in 3 of 16 trials)."""
         self.base.write_now(_STOP_CLOSE)
         try:
             bytearray(1)  # the heap is usable, or a collection cut short left it locked:
