@@ -538,10 +538,12 @@ def wait_for(what: str, ready, timeout_s: float, children: Children, poll_s: flo
         time.sleep(poll_s)
 
 
-def install(ctl: Control, scenario: Any, out: Path, devices: Path, say) -> tuple[Path, Path]:  # noqa: ANN001
+def install(ctl: Control, scenario: Any, out: Path, devices: Path, say,  # noqa: ANN001
+            max_speed: float | None = None) -> tuple[Path, Path]:  # fmt: skip
     """The installer's steps on the emulated home (held at t = 0): both configs from the device
     map, the survey into room.toml, the camera and the bed calibrated, the person enrolled.
-    Returns (room.toml, robot.toml).  The end-to-end tests install the same way (tests/e2e.py)."""
+    Returns (room.toml, robot.toml).  The end-to-end tests install the same way (tests/e2e.py).
+    `max_speed`: the room's [planning] max_speed_mps (None: the template's)."""
     nightstand = str(BIN / "nightstand")
     say("== configs for this home")
     room_dir, robot_dir = out / "room", out / "robot"
@@ -549,6 +551,8 @@ def install(ctl: Control, scenario: Any, out: Path, devices: Path, say) -> tuple
     run_cmd([nightstand, "robot", "init", str(robot_dir), "--devices", str(devices), "--key",
              str(room_dir / "radio.key")], say)  # fmt: skip
     markers, points = survey(scenario)
+    if max_speed is not None:
+        points["planning"] = {"max_speed_mps": max_speed}
     room_cfg, robot_cfg = room_dir / "room.toml", robot_dir / "robot.toml"
     done = write_survey(room_cfg, markers, points)
     say(f"the installer's survey into room.toml: the floor markers"
@@ -602,6 +606,13 @@ def main(argv: list[str] | None = None) -> int:
         default=MPY_HEAP,
         help="the MicroPython heap (-X heapsize) for --robot micropython",
     )
+    ap.add_argument(
+        "--max-speed",
+        type=float,
+        default=None,
+        metavar="MPS",
+        help="the room's [planning] max_speed_mps (default: the template's)",
+    )
     ap.add_argument("--install-only", action="store_true",
                     help="the home and the installation only: no gateways, no night")  # fmt: skip
     a = ap.parse_args(argv)
@@ -642,7 +653,7 @@ def main(argv: list[str] | None = None) -> int:
         ctl = Control(tomllib.loads(devices.read_text())["control"]["url"])
         say(f"emulated home up: control API {ctl.url}")
 
-        room_cfg, robot_cfg = install(ctl, scenario, out, devices, say)
+        room_cfg, robot_cfg = install(ctl, scenario, out, devices, say, a.max_speed)
         room_dir, robot_dir = room_cfg.parent, robot_cfg.parent
         cfg = ["--config", str(room_cfg)]
 

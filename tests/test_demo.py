@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+MARGIN_M = 0.05  # the room config's [planning] margin_m: the robot's body never closer than this
 
 
 def launcher(out: Path, *args: str) -> subprocess.Popen:
@@ -179,19 +180,22 @@ def _holds_the_papers_sequence(summary: dict, text: str) -> None:
 
 
 @pytest.mark.timeout(300)
-def test_demo_runs_the_papers_sequence(tmp_path: Path) -> None:
+def test_demo_runs_the_papers_sequence(tmp_path: Path, held) -> None:
     summary, text = _run_demo(tmp_path)
     _holds_the_papers_sequence(summary, text)
+    held("paper run: closest to anything (m)", summary["min_clearance_m"], ">=", MARGIN_M, "m")
     # The nightstand's door and tray, relayed by the robot gateway.
     assert any(e["source"] == "robot" and e["event"] == "nightstand" for e in summary["events"])
 
 
 @pytest.mark.timeout(300)
-def test_demo_with_a_chair_pushed_into_the_way_replans(tmp_path: Path) -> None:
+def test_demo_with_a_chair_pushed_into_the_way_replans(tmp_path: Path, held) -> None:
     """The chair pushed in once the robot has driven 0.3 m: seen, the path ahead found blocked,
-    planned round; the robot a little inside its margin on the way (tracking) goes on."""
+    planned round; the robot's body never inside its margin on the way (the paths keep the
+    tracking allowance beyond it for the corners the follower cuts)."""
     summary, text = _run_demo(tmp_path, "--scenario", "chair")
     _holds_the_papers_sequence(summary, text)
+    held("chair run: closest to anything (m)", summary["min_clearance_m"], ">=", MARGIN_M, "m")
     assert summary["replans"] >= 1, text[-4000:]
     pushed = [e for e in summary["events"] if e["event"] == "obstacle"]
     replans = [e for e in summary["events"] if e["event"] == "replan"]

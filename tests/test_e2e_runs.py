@@ -3,7 +3,8 @@ seeded random nights (sim_devices/world/randomize.py: the furniture where a draw
 base elsewhere, another person, a chair pushed into the way at a random point of the trip), each
 run as `make demo` runs it (demo/run.py: `nightstand sim`, the installation commands, `nightstand
 room run`, `nightstand robot run`), and held against the emulator's ground truth in its
-summary.json.  NIGHTSTAND_E2E_RUNS sets how many random nights (default 50)."""
+summary.json.  NIGHTSTAND_E2E_RUNS sets how many random nights (default 50), NIGHTSTAND_E2E_FIRST
+the first seed (default 0: a soak in chunks on a shared machine, e.g. FIRST=20 RUNS=10)."""
 
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ from sim_devices.world.room import Room
 ROOT = Path(__file__).resolve().parents[1]
 RUN_TIMEOUT_S = 240
 RANDOM_RUNS = int(os.environ.get("NIGHTSTAND_E2E_RUNS", "50"))
+FIRST_SEED = int(os.environ.get("NIGHTSTAND_E2E_FIRST", "0"))
 MARGIN_M = 0.05  # the room config's [planning] margin_m: never closer than this to anything
 
 
@@ -38,6 +40,13 @@ def run(scenario: str, out: Path) -> dict:
     return json.loads(summary.read_text())
 
 
+def report(name: str, r: dict) -> None:
+    """One line per run (make soak's table): the result and where the body came closest."""
+    keys = ("success", "collisions", "min_clearance_m", "closest", "trip_avg_speed_mps",
+            "sat_up_onset_to_dispatch_s", "arrival_error_m")  # fmt: skip
+    print(f"{name}: " + ", ".join(f"{k} {r.get(k)}" for k in keys) + f", radio {r.get('radio')}")
+
+
 def test_every_random_night_is_solvable_and_the_same_for_its_seed():
     """The draws themselves (cheap, in make test): seeded, varied, and checked solvable."""
     a, b = randomize.scenario_dict(11), randomize.scenario_dict(11)
@@ -47,7 +56,7 @@ def test_every_random_night_is_solvable_and_the_same_for_its_seed():
     for d in draws:  # both service points keep the gateway's whole clearance (random:13's did not)
         room = Room.from_dict(d["room"])
         for x, y in randomize._bedside_points(room):
-            assert room.clearance(x, y, randomize.ROBOT_CLEARANCE_M) > 0, (d["name"], x, y)
+            assert room.clearance(x, y, randomize.GOAL_CLEARANCE_M) > 0, (d["name"], x, y)
     with pytest.raises(randomize.RandomScenarioError, match="random:N"):
         randomize.seed_of("random:x")
 
@@ -102,6 +111,8 @@ def test_a_bad_radio_table_is_a_clear_error():
 def test_the_paper_sequence_five_times(tmp_path, held):
     runs = [run("demo", tmp_path / f"run{i}") for i in range(5)]
     for i, r in enumerate(runs):
+        report(f"paper run {i}", r)
+    for i, r in enumerate(runs):
         assert r["success"], (i, r.get("why"), r.get("events", [])[-10:])
     held("paper runs: collisions", sum(r["collisions"] for r in runs), "==", 0)
     held("paper runs: closest to anything (m)", min(r["min_clearance_m"] for r in runs), ">=",
@@ -113,16 +124,14 @@ def test_the_paper_sequence_five_times(tmp_path, held):
 @pytest.mark.slow
 @pytest.mark.timeout(RANDOM_RUNS * RUN_TIMEOUT_S + 60)
 def test_random_nights(tmp_path, held):
-    runs = {seed: run(f"random:{seed}", tmp_path / f"seed{seed}") for seed in range(RANDOM_RUNS)}
+    seeds = range(FIRST_SEED, FIRST_SEED + RANDOM_RUNS)
+    runs = {seed: run(f"random:{seed}", tmp_path / f"seed{seed}") for seed in seeds}
     failed = {s: r.get("why") or r.get("events", [])[-5:] for s, r in runs.items()
               if not r["success"]}  # fmt: skip
     for s, why in failed.items():
         print(f"random:{s} failed: {why}")
     for s, r in runs.items():  # where each night came closest, and what its radio did
-        print(
-            f"random:{s}: closest {r.get('min_clearance_m')} m at {r.get('closest')}, "
-            f"radio {r.get('radio')}"
-        )
+        report(f"random:{s}", r)
     held("random nights: succeeded", len(runs) - len(failed), ">=", len(runs) - len(runs) // 50)
     done = [r for r in runs.values() if "collisions" in r]
     held("random nights: collisions", sum(r["collisions"] for r in done), "==", 0)

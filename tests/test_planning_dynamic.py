@@ -220,3 +220,27 @@ def test_a_shorter_way_must_also_save_a_robots_width(monkeypatch) -> None:
     monkeypatch.setattr(RoomPlanner, "plan", shorter)
     u = k.update(room(), position=here)
     assert not u.changed and u.reason == "kept"
+
+
+def test_a_path_into_a_goal_inside_the_tracking_allowance_is_kept() -> None:
+    """The way into a goal that keeps the margin but not the tracking allowance (a service point
+    placed to the margin) is no reason to replan: on each new map, wherever the robot is along
+    the path, the path is kept, and a box on it still makes it replan."""
+    k = PathKeeper(FRAME, robot_radius=0.2, margin=0.05, tracking=0.05)
+    k.set_map(room())
+    goal = (3.0, 1.22)  # 0.275 m below the table: clear of 0.25, inside 0.30
+    u = k.set_goal((0.5, 2.0), goal)
+    assert u.path.found and np.allclose(u.path.points[-1], goal), u.path.message
+    assert k.planner is not None and not k.planner.is_clear(u.path.points)
+    assert 0.25 <= u.path.clearance < 0.30
+    pts = u.path.points
+    blocked = room()
+    blocked[int(3.5 / CELL) : int(3.7 / CELL), int(0.3 / CELL) : int(0.5 / CELL)] = True
+    for i in range(len(pts) - 1):
+        here = tuple((pts[i] + pts[i + 1]) / 2)
+        u = k.update(blocked, here)
+        assert (u.reason, u.changed) == ("kept", False), (i, here)
+    c, r = (pts[1] + pts[2]) / 2 / CELL
+    blocked[int(r) - 4 : int(r) + 4, int(c) - 4 : int(c) + 4] = True
+    u = k.update(blocked, tuple(pts[0]))
+    assert u.reason == "blocked" and u.changed

@@ -250,3 +250,47 @@ def test_starts_in_the_margin_escape_and_starts_in_the_body_never_do(seed: int) 
         assert planner.is_clear(rest)
         # the climb is at most the margin's width over a cell's diagonal each step, and some
         assert float(np.hypot(*np.diff(lead, axis=0).T).sum()) <= 2 * margin + 6 * CELL
+
+
+# -- the tracking allowance: paths keep it, goals need only the margin ----------------------------
+def test_paths_keep_the_tracking_allowance_and_a_goal_in_it_is_reached_straight_in() -> None:
+    """With a 3 cm tracking allowance a path keeps radius + margin + 3 cm, but a service point
+    placed to the margin (0.41 m from the bed's side: inside 0.43, clear of 0.40) is still a
+    goal: the path ends with a short way in from the full clearance, never closer than the
+    margin."""
+    planner = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05, tracking=0.03)
+    assert planner.kept == pytest.approx(0.40) and planner.needed == pytest.approx(0.43)
+    goal = (1.1, 2.19)  # the bed's side is at y = 2.6
+    assert 0.40 <= _clearance_at(planner, goal) < 0.43
+    path = planner.plan((0.6, 1.0), goal)
+    assert path.found, path.message
+    assert np.allclose(path.points[0], (0.6, 1.0)) and np.allclose(path.points[-1], goal)
+    for k in range(len(path.points) - 1, 0, -1):  # the way in: the part short of full clearance
+        if planner.is_clear(path.points[:k]):
+            break
+    way_in = path.points[k - 1 :]
+    assert float(np.hypot(*np.diff(way_in, axis=0).T).sum()) <= 0.15
+    assert planner.clearance_units(FRAME.to_units(way_in)) * CELL >= 0.40 - 1e-9
+    assert path.clearance >= 0.40 - 1e-9
+    # the same goal without the allowance needs no way in; a goal inside the margin is refused
+    plain = RoomPlanner(bedroom(), FRAME, robot_radius=0.35, margin=0.05)
+    assert plain.plan((0.6, 1.0), goal).found and plain.is_clear(
+        plain.plan((0.6, 1.0), goal).points
+    )
+    refused = planner.plan((0.6, 1.0), (1.1, 2.22))
+    assert not refused.found
+    assert re.fullmatch(
+        r"no path: the goal \(1\.10, 2\.22\) is 0\.3\d m from an obstacle, "
+        r"the robot needs 0\.40 m",
+        refused.message,
+    ), refused.message
+
+
+def test_a_door_the_margin_passes_but_not_the_allowance_is_a_gap_that_says_so() -> None:
+    """A 0.84 m door: wide enough for radius + margin (0.80), not for the tracked path (0.86)."""
+    plain = RoomPlanner(bedroom(door=0.84), FRAME, robot_radius=0.35, margin=0.05)
+    assert plain.plan((0.6, 1.0), (4.4, 3.4)).found
+    tracked = RoomPlanner(bedroom(door=0.84), FRAME, robot_radius=0.35, margin=0.05, tracking=0.03)
+    path = tracked.plan((0.6, 1.0), (4.4, 3.4))
+    assert not path.found and path.gap is not None
+    assert path.message.endswith("the robot needs 0.86 m"), path.message

@@ -29,6 +29,10 @@ SERIAL_SCHEMES = ("spy", "socket", "rfc2217", "loop", "alt", "hwgrep")
 XBEE_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400)
 RADIO_PROTOCOLS = ("zigbee", "802.15.4")
 LOG_LEVELS = ("debug", "info", "warning", "error")
+# What the follower's corner cutting takes of the margin: pure pursuit (0.35 m look-ahead) on the
+# random nights' planned paths, lagged like the P3-AT, cut up to 3.4 cm at 0.3 m/s
+# (tests/test_tracking_allowance.py); the planned path's clearance is a cell or so above its need.
+TRACKING_ALLOWANCE_M = 0.03
 P2OS_BAUDS = (9600, 19200, 38400, 57600, 115200)  # the Pioneer's serial rates
 
 
@@ -152,6 +156,8 @@ def _read_room_sections(config, s):
     p = Settings()
     p.robot_radius_m = pl.getfloat("robot_radius_m", 0.35, above=0.05, maxval=2.0)
     p.margin_m = pl.getfloat("margin_m", 0.05, minval=0.0, maxval=1.0)
+    p.tracking_allowance_m = pl.getfloat("tracking_allowance_m", TRACKING_ALLOWANCE_M,
+                                         minval=0.0, maxval=0.3)  # fmt: skip
     p.revalidate_s = pl.getfloat("revalidate_s", 0.5, minval=0.05, maxval=30.0)
     p.max_speed_mps = pl.getfloat("max_speed_mps", 0.3, above=0.0, maxval=1.5)
     s.planning = p

@@ -83,6 +83,7 @@ theta = 0.0
 [planning]
 robot_radius_m = 0.35  # half the robot's width, bumpers included
 margin_m = 0.05        # kept clear beyond the radius
+tracking_allowance_m = 0.03  # paths keep this more for the corners the robot cuts (0..0.3 m)
 revalidate_s = 0.5     # how often a new obstacle map re-checks the path ahead while driving
 max_speed_mps = 0.3    # sent with every path (the robot slows further near the person)
 

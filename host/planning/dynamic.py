@@ -13,10 +13,11 @@ by camera noise, never make the robot turn round; and a robot finishing its trip
 centimetres short of the goal, or turning to its heading there) is not sent a "shorter" path of
 no length at all.
 
-"Keeps the robot's clearance" is the path's: its radius plus the margin.  The robot itself may be
-a little inside that margin (the margin is there for tracking, and a path hugs it on every
-corner): the way back onto the path from where it is, at most `MAX_LEAD_M` long, needs only the
-robot's body to clear; everything after it needs the full clearance.
+"Keeps the robot's clearance" is the path's: its radius, the margin and the tracking allowance.
+The robot itself may be a little inside that (the allowance is there for tracking, and a path
+hugs it on every corner): the way back onto the path from where it is, at most `MAX_LEAD_M` long,
+needs only the robot's body to clear; the way into a goal inside the allowance (the planner's
+climb, reversed, at most `MAX_TAIL_M`) needs radius + margin; everything else the full clearance.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ SWITCH_GAIN = 0.15
 MIN_SAVING_M = 0.3  # a shorter way must save at least this much as well (a robot's width)
 AT_GOAL_M = 0.10  # this near the goal the trip is ending: no switch for a shorter way
 MAX_LEAD_M = 0.15  # the longest way back onto the path that may lie inside the margin
+MAX_TAIL_M = 0.15  # the longest way into the goal that may lie inside the tracking allowance
 
 
 @dataclass(frozen=True)
@@ -49,17 +51,20 @@ class PathKeeper:
         robot_radius: float,
         margin: float = 0.05,
         switch_gain: float = SWITCH_GAIN,
+        tracking: float = 0.0,
     ) -> None:
         self.frame = frame
         self.robot_radius = robot_radius
         self.margin = margin
+        self.tracking = tracking
         self.switch_gain = switch_gain
         self.planner: RoomPlanner | None = None
         self.path: MetricPath | None = None
         self.goal: tuple[float, float] | None = None
 
     def set_map(self, blocked: np.ndarray) -> None:
-        self.planner = RoomPlanner(blocked, self.frame, self.robot_radius, self.margin)
+        self.planner = RoomPlanner(blocked, self.frame, self.robot_radius, self.margin,
+                                   self.tracking)  # fmt: skip
 
     def set_goal(self, start: tuple[float, float], goal: tuple[float, float]) -> Update:
         assert self.planner is not None, "set_map first"
@@ -97,21 +102,26 @@ class PathKeeper:
 
     def _keeps_clear(self, ahead: np.ndarray) -> bool:
         """The path ahead keeps the robot's clearance, but for a short way onto it from inside
-        the margin that clears the robot's body (see the module doc)."""
+        the margin that clears the robot's body, and a short way into the goal that keeps radius
+        + margin (see the module doc)."""
         pl = self.planner
         assert pl is not None
-        if pl.is_clear(ahead):
-            return True
-        for k in range(1, len(ahead) - 1):
-            if pl.is_clear(ahead[k:]):
-                break
-        else:
-            k = len(ahead) - 1  # only the robot's own place and the path's last point
-        lead = ahead[: k + 1]
-        if polyline_length(lead) > MAX_LEAD_M:
+        pts = self.frame.to_units(ahead)
+        if len(pts) < 2 or pl.is_clear_units(pts):
+            return pl.is_clear_units(pts)
+        clear = pl.grid.index.sight.visible(pts[:-1], pts[1:])
+        seg = np.hypot(*np.diff(np.asarray(ahead, dtype=float), axis=0).T)
+        done = np.cumsum(seg)  # metres along the path to each segment's end
+        bad = np.flatnonzero(~clear)
+        lead = bad[done[bad] <= MAX_LEAD_M]
+        tail = bad[done[-1] - (done[bad] - seg[bad]) <= MAX_TAIL_M]
+        if len(np.setdiff1d(bad, np.union1d(lead, tail))):
             return False
-        body = pl.clearance_units(self.frame.to_units(lead)) * self.frame.cell_size
-        return body >= self.robot_radius
+        cell = self.frame.cell_size
+        if len(lead) and pl.clearance_units(pts[: lead.max() + 2]) * cell < self.robot_radius:
+            return False
+        rest = np.setdiff1d(tail, lead)
+        return not len(rest) or pl.clearance_units(pts[rest.min() :]) * cell >= pl.kept - 1e-9
 
     def _start(self) -> tuple[float, float]:
         assert self.path is not None

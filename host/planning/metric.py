@@ -1,11 +1,20 @@
-"""The planner in metres, for the room: a robot of some radius plus a safety margin.
+"""The planner in metres, for the room: a robot of some radius, a safety margin and an allowance
+for tracking.
 
-    planner = RoomPlanner(blocked, GridFrame(cell_size=0.02), robot_radius=0.30, margin=0.05)
+    planner = RoomPlanner(blocked, GridFrame(cell_size=0.02), robot_radius=0.30, margin=0.05,
+                          tracking=0.03)
     path = planner.plan((0.5, 0.5), (3.2, 2.4))
     path.found, path.points (metres), path.length, path.clearance, path.message
 
 An unreachable goal is a result, never an exception: `found` is False and `message` says why, with
 the place and width of the gap that stopped the robot when that is the reason.
+
+The margin is what the robot keeps from everything; the tracking allowance is what the follower
+takes on the way (pure pursuit cuts each corner by up to a few centimetres, towards what the
+path bends round), so a path keeps radius + margin + tracking.  A goal needs only radius +
+margin: the robot comes to it slowly, at the end of a short straight way in, and a service point
+placed to the margin stays usable.  A goal inside the allowance is reached by the way up its
+clearance, reversed (escape.climb, as a start inside the margin leaves it).
 """
 
 from __future__ import annotations
@@ -46,12 +55,14 @@ class RoomPlanner:
         frame: GridFrame,
         robot_radius: float,
         margin: float = 0.05,
+        tracking: float = 0.0,
     ) -> None:
         """`blocked`: bool grid [row, column], True where an obstacle is (walls, furniture)."""
         self.frame = frame
         self.blocked = np.asarray(blocked, dtype=bool)
         self.radius = robot_radius  # metres: closer than this to an obstacle is a collision
-        self.needed = robot_radius + margin  # metres from the robot's centre to any obstacle
+        self.kept = robot_radius + margin  # metres the robot's centre keeps from any obstacle
+        self.needed = self.kept + tracking  # ... and a path's, for what tracking takes of it
         self.grid = GridPlanner(~self.blocked, required=self.needed / frame.cell_size)
 
     def update(self, blocked: np.ndarray) -> str:
@@ -65,39 +76,49 @@ class RoomPlanner:
 
     def plan(self, start: tuple[float, float], goal: tuple[float, float]) -> MetricPath:
         """A start inside the margin but clear of the robot's body (tracking, a fix a little off)
-        begins with the way out of the margin (escape.py); inside the body it is refused."""
+        begins with the way out of the margin (escape.py); inside the body it is refused.  A goal
+        inside the tracking allowance ends with the way in; inside the margin it is refused."""
         cs, cg = self.frame.cell_of(start), self.frame.cell_of(goal)
         way_out: list[tuple[int, int]] = []  # padded (row, column) cells, the start's first
-        for name, xy, cell in (("start", start, cs), ("goal", goal, cg)):
-            problem = self._where_problem(name, xy, cell, way_out if name == "start" else None)
+        way_in: list[tuple[int, int]] = []  # ... and up from the goal, the goal's first
+        for name, xy, cell, way in (("start", start, cs, way_out), ("goal", goal, cg, way_in)):
+            problem = self._where_problem(name, xy, cell, way)
             if problem:
                 return MetricPath(False, message=problem)
         if way_out:
             cs = (way_out[-1][1] - 1, way_out[-1][0] - 1)  # the first cell of full clearance
+        if way_in:
+            cg = (way_in[-1][1] - 1, way_in[-1][0] - 1)
         res = self.grid.plan(cs, cg)
         if not res.found:
             return self._no_path(cs, cg, res)
-        # Start and goal themselves, not their cell centres (each is within half a cell).
         pts = res.points.copy()
-        if way_out:
-            pts[-1] = self.frame.to_units(goal)
-            if not self.is_clear_units(pts):
-                pts = res.points
-            # Straight out when the body clears that segment, else cell by cell up the climb.
-            here = self.frame.to_units(start)[None, :]
-            body = self.radius / self.frame.cell_size
-            if self.clearance_units(np.concatenate([here, pts[:1]])) < body:
-                centres = np.array([(c - 0.5, r - 0.5) for r, c in way_out[1:-1]]).reshape(-1, 2)
-                here = np.concatenate([here, centres])
-            pts = np.concatenate([here, pts])
-        else:
-            pts[0], pts[-1] = self.frame.to_units(start), self.frame.to_units(goal)
-            if not self.is_clear_units(pts):
-                pts = res.points  # the exact end points cut a corner: keep the centres
+        if len(pts) == 1:
+            pts = np.concatenate([pts, pts])  # one cell: the way from the start to the goal in it
+        pts = self._end(pts, goal, way_in, self.kept, at_start=False)
+        pts = self._end(pts, start, way_out, self.radius, at_start=True)
         world = self.frame.to_world(pts)
         return MetricPath(
             True, world, polyline_length(world), self.clearance_units(pts) * self.frame.cell_size
         )
+
+    def _end(self, pts: np.ndarray, xy: tuple[float, float], way: list[tuple[int, int]],
+             need: float, at_start: bool) -> np.ndarray:  # fmt: skip
+        """The path's start or goal itself, not its cell centre (within half a cell): in place
+        of the centre when that end's segment keeps the full clearance (else the centre stays);
+        ahead of it, straight, when it has a climb (`way`) and that segment keeps `need` (the
+        body for a start, radius + margin for a goal), else cell by cell along the climb."""
+        here = self.frame.to_units(xy)[None, :]
+        if not way:
+            trial = pts.copy()
+            trial[0 if at_start else -1] = here[0]
+            end = trial[:2] if at_start else trial[-2:]
+            return trial if self.is_clear_units(end) else pts
+        near = pts[:1] if at_start else pts[-1:]
+        if self.clearance_units(np.concatenate([here, near])) < need / self.frame.cell_size:
+            centres = np.array([(c - 0.5, r - 0.5) for r, c in way[1:-1]]).reshape(-1, 2)
+            here = np.concatenate([here, centres])
+        return np.concatenate([here, pts]) if at_start else np.concatenate([pts, here[::-1]])
 
     # -- checks used by the dynamic planner -----------------------------------------------------
 
@@ -122,9 +143,9 @@ class RoomPlanner:
 
     def _where_problem(self, name: str, xy: tuple[float, float], cell: tuple[int, int],
                        way_out: list[tuple[int, int]] | None = None) -> str:  # fmt: skip
-        """Why a start or goal cannot be planned from ("" when it can).  Given `way_out` (the
-        start's), a point inside the margin but clear of the body is no problem: the climb out
-        of the margin goes into `way_out`."""
+        """Why a start or goal cannot be planned from ("" when it can).  A start inside the
+        margin but clear of the body, or a goal inside the tracking allowance but clear of the
+        margin, is no problem: its climb to the full clearance goes into `way_out`."""
         h, w = self.blocked.shape
         if not (0 <= cell[0] < w and 0 <= cell[1] < h):
             return f"no path: the {name} {_fmt(xy)} is outside the map"
@@ -133,14 +154,15 @@ class RoomPlanner:
         if not self.grid.cell_free(cell):
             cells = self.roadmap.clearance
             clear = float(cells[cell[1] + 1, cell[0] + 1]) * self.frame.cell_size
+            floor = self.radius if name == "start" else self.kept
             problem = (
                 f"no path: the {name} {_fmt(xy)} is {clear:.2f} m from an obstacle, "
-                f"the robot needs {self.needed:.2f} m"
+                f"the robot needs {self.needed if name == 'start' else self.kept:.2f} m"
             )
-            if way_out is None or clear < self.radius:
+            if way_out is None or clear < floor:
                 return problem  # a goal in the margin, or a start inside the robot's body
             cs = self.frame.cell_size
-            need, body = self.grid.required, self.radius / cs
+            need, body = self.grid.required, floor / cs
             short = need - float(cells[cell[1] + 1, cell[0] + 1])
             climbed = escape.climb(cells, (cell[1] + 1, cell[0] + 1), need, body,
                                    max_steps=int(math.ceil(2 * short)) + 4)  # fmt: skip

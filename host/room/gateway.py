@@ -494,7 +494,8 @@ class RoomGateway:
 def make_planner(s: Any) -> PlanWorker:
     """The plans as the settings describe them (the gateway's worker, and a replay's)."""
     p = s.planning
-    return PlanWorker(PathKeeper(GridFrame(s.camera.cell_m), p.robot_radius_m, p.margin_m))
+    return PlanWorker(PathKeeper(GridFrame(s.camera.cell_m), p.robot_radius_m, p.margin_m,
+                                 tracking=p.tracking_allowance_m))  # fmt: skip
 
 
 def bed_shape(s: Any) -> BedShape:

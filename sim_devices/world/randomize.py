@@ -4,7 +4,8 @@ a chair pushed into the robot's way at a random point of its trip, and a radio c
 (latency body, spike tail, loss: the scenario's [radio] table).
 
 Each draw is checked solvable before it is returned, by a search of its own (a 4-connected
-breadth-first search on a 5 cm grid, the robot a disc of ROBOT_CLEARANCE_M): the base reaches
+breadth-first search on a 5 cm grid, the robot a disc of ROBOT_CLEARANCE_M, a service point
+GOAL_CLEARANCE_M from everything): the base reaches
 both bedside points with the chair in place, so a run that fails is the gateways' failure, not an
 impossible room's.  The room keeps the emulated camera's 5 m x 4 m floor and the bed where the
 camera and the bed board expect it; everything else moves.
@@ -27,7 +28,11 @@ from .room import Room
 PREFIX = "random:"
 TEMPLATE = Path(__file__).resolve().parent.parent / "scenarios" / "demo.toml"
 ROBOT_RADIUS_M = 0.35  # the nightstand on its base, as a disc (the emulator's)
-ROBOT_CLEARANCE_M = 0.42  # the nightstand's radius (0.35) + the room gateway's margin + slack
+# What the room gateway's paths keep: the nightstand's radius (0.35) + its margin (0.05) + its
+# tracking allowance (0.03) + slack for the camera (0.01); a goal needs no tracking allowance
+# (radius + margin + 0.02).
+ROBOT_CLEARANCE_M = 0.44
+GOAL_CLEARANCE_M = 0.42
 # The free floor between the robot's body and the chair when it is pushed in: stopping from
 # 0.3 m/s at the base's 0.3 m/s^2 (0.15 m), a camera frame, a plan and a radio hop of reaction
 # at that speed (0.1 m), the sweep of a turn onto a new way round (0.2 m), and the margin.
@@ -140,7 +145,7 @@ def _draw(rng: random.Random, template: dict[str, Any], seed: int) -> dict[str, 
     for _ in range(200):
         x, y = rng.uniform(0.5, width - 0.5), rng.uniform(0.5, 1.4)
         far = math.hypot(x - trial.bedside.x, y - trial.bedside.y) > 1.2
-        if far and trial.clearance(x, y, ROBOT_CLEARANCE_M) > 0.05:
+        if far and trial.clearance(x, y, GOAL_CLEARANCE_M) > 0.05:
             base = {"x": round(x, 3), "y": round(y, 3),
                     "theta_deg": round(rng.uniform(-180, 180), 1)}  # fmt: skip
             break
@@ -225,12 +230,12 @@ def _search(room: Room, start: tuple[float, float], goal: tuple[float, float],
             extra: list[Rect]) -> list[tuple[float, float]] | None:  # fmt: skip
     """Breadth-first on the grid of free cells (clearance of a ROBOT_CLEARANCE_M disc); the
     start only needs to be clear of the robot's body (0.35 m): the room gateway lets a start
-    inside the margin escape.  A goal needs the whole ROBOT_CLEARANCE_M: the gateway refuses one
-    inside its margin (random:13 put the left service point 0.40 m from the dresser, the camera
-    saw 0.39 m, and the robot was never sent)."""
+    inside the margin escape.  A goal needs GOAL_CLEARANCE_M: the gateway refuses one inside its
+    margin (random:13 put the left service point 0.40 m from the dresser, the camera saw 0.39 m,
+    and the robot was never sent); the tracking allowance it may be inside."""
     if room.clearance(start[0], start[1], ROBOT_RADIUS_M, extra) <= 0:
         return None
-    if room.clearance(goal[0], goal[1], ROBOT_CLEARANCE_M, extra) <= 0:
+    if room.clearance(goal[0], goal[1], GOAL_CLEARANCE_M, extra) <= 0:
         return None
     grid = _clearance_grid(room, extra, ROBOT_CLEARANCE_M) > 0
     ny, nx = grid.shape
