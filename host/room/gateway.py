@@ -543,7 +543,8 @@ def make_planner(s: Any) -> PlanWorker:
     """The plans as the settings describe them (the gateway's worker, and a replay's)."""
     p = s.planning
     return PlanWorker(PathKeeper(GridFrame(s.camera.cell_m), p.robot_radius_m, p.margin_m,
-                                 pose_tolerance=p.pose_tolerance_m))  # fmt: skip
+                                 pose_tolerance=p.pose_tolerance_m,
+                                 tracking=p.tracking_allowance_m))  # fmt: skip
 
 
 def bed_shape(s: Any) -> BedShape:
