@@ -171,6 +171,7 @@ class FloorCalibration:
             raise CalibrationError(str(e)) from None
         if camera is not None:
             _check_rms(camera, rms)
+            _check_plane(H, camera)  # what loading it checks: refused now, not at the next start
         return cls(H, rms, camera)
 
     @classmethod
