@@ -24,16 +24,15 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 
 import cv2
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from . import voronoi
+from . import kernels, voronoi
 from .roadmap import Roadmap
 from .sight import Sight
 
@@ -67,6 +66,15 @@ class QueryIndex:
         size = rm.free.size
         self._free = rm.free.ravel()
         self._clear = rm.clearance.ravel()
+        # The compiled searches' moves (offset, side 1, side 2: a diagonal needs both sides
+        # free), their lengths, and their work arrays: `_seen[c] == _stamp` marks a cell this
+        # search has reached, so nothing is cleared between searches.
+        moves = _moves(w)
+        self._moves = np.array([m[:3] for m in moves], dtype=np.int64)
+        self._move_len = np.array([m[3] for m in moves])
+        self._seen = np.zeros(size, dtype=np.int32)
+        self._stamp = 0
+        self._work: dict[str, np.ndarray] = {}
 
         # Free regions (4-connected: a diagonal step needs both cells beside it free).
         n_reg, reg = cv2.connectedComponents(
@@ -162,6 +170,7 @@ class QueryIndex:
             (data, indices, indptr.astype(np.int32)), shape=(n_nodes + 1, n_nodes + 1)
         )
         self.start_node = n_nodes
+        self._node_xy = self.points(self.node_cell)  # for the node search's A* order
 
     # -- helpers used by the planner -----------------------------------------------------------
 
@@ -192,27 +201,18 @@ class QueryIndex:
         near = self._search(cell, NEAR_CELLS)
         if near is not None:
             return self._to_centre(*near)
-        free, clear, w = self._free, self._clear, self.w
-        out, cost = [cell], 0.0
-        c = cell
-        while not self.on_roadmap(c):
-            best, best_n, best_step = clear[c], -1, 0.0
-            for off, s1, s2, step in _moves(w):
-                n = c + off
-                if not free[n] or (s1 and not (free[c + s1] and free[c + s2])):
-                    continue
-                if clear[n] > best:
-                    best, best_n, best_step = clear[n], n, step
-            if best_n < 0:
-                found = self._search(c)
-                if found is None:  # only after a patch cut this region's roadmap away
-                    raise StaleIndex
-                tail, extra = found
-                return self._to_centre(out + tail[1:], cost + extra)
-            c = best_n
-            out.append(c)
-            cost += best_step
-        return self._to_centre(out, cost)
+        out = self._scratch("climb")
+        k, cost = kernels.climb(
+            self._free, self._clear, self.cell_edge, self._moves, self._move_len, cell, out
+        )
+        path = out[:k].tolist()
+        if self.cell_edge[path[-1]] == -1:  # the climb stalled off the diagram
+            found = self._search(path[-1])
+            if found is None:  # only after a patch cut this region's roadmap away
+                raise StaleIndex
+            tail, extra = found
+            return self._to_centre(path + tail[1:], cost + extra)
+        return self._to_centre(path, cost)
 
     def _to_centre(self, out: list[int], cost: float) -> tuple[list[int], float]:
         """A way that ends on a node's cluster goes on to the node's own cell (a junction may
@@ -225,27 +225,29 @@ class QueryIndex:
 
     def _search(self, cell: int, budget: int = -1) -> tuple[list[int], float] | None:
         """Breadth-first to the nearest roadmap cell; None past `budget` cells (-1: none)."""
-        free, w = self._free, self.w
-        prev = {cell: -1}
-        queue = deque([cell])
-        moves = _moves(w)
-        while queue:
-            if budget >= 0 and len(prev) > budget:
-                return None
-            c = queue.popleft()
-            if self.on_roadmap(c):
-                path = [c]
-                while prev[path[-1]] >= 0:
-                    path.append(prev[path[-1]])
-                path.reverse()
-                return path, _steps_length(path, w)
-            for off, s1, s2, _ in moves:
-                n = c + off
-                if n in prev or not free[n] or (s1 and not (free[c + s1] and free[c + s2])):
-                    continue
-                prev[n] = c
-                queue.append(n)
-        return None
+        self._stamp += 1
+        if self._stamp == np.iinfo(np.int32).max:
+            self._seen.fill(0)
+            self._stamp = 1
+        prev = self._scratch("prev")
+        found, _ = kernels.nearest_roadmap(
+            self._free, self.cell_edge, self._moves, cell, budget, self._seen,
+            np.int32(self._stamp), prev, self._scratch("queue"),
+        )  # fmt: skip
+        if found < 0:
+            return None
+        path = [found]
+        while path[-1] != cell:
+            path.append(int(prev[path[-1]]))
+        path.reverse()
+        return path, _steps_length(path, self.w)
+
+    def _scratch(self, name: str) -> np.ndarray:
+        """A grid-sized int32 work array of the compiled searches, made on first use."""
+        a = self._work.get(name)
+        if a is None:
+            a = self._work[name] = np.empty(self._free.size, dtype=np.int32)
+        return a
 
     def node_search(
         self,
@@ -254,14 +256,17 @@ class QueryIndex:
         targets: list[int],
         tgt_cost: list[float],
         bound: float,
+        goal: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Distances and predecessors from the query's start (node `start_node`, linked to each
         source node at its cost) to every node, searched no further than needed.
 
-        The search stops at `bound` (a length the answer is very likely below).  The best way
-        found, distance + target cost = T, is the best there is when T - min(target costs) <=
-        bound: any better way reaches its target node within the bound, so inside the search.
-        Otherwise the search runs again without a bound: the answer never depends on it.
+        The search stops at `bound` (a length the answer is very likely below), and sooner once
+        no target can beat the best found (`dijkstra`).  The best way found, distance + target
+        cost = T, is the best there is when T - min(target costs) <= bound: any better way
+        reaches its target node within the bound, so inside the search.  Otherwise the search
+        runs again without a bound: the answer never depends on it.  `goal` (the query's goal
+        point) steers the search towards it (A*, exact as well).
         """
         g = self.node_graph
         k = g.indptr[self.start_node]
@@ -269,9 +274,7 @@ class QueryIndex:
         g.data[k : k + 2] = [src_cost[0], src_cost[-1]]
         lim = bound + max(src_cost)
         while True:
-            d, p = dijkstra(
-                g, directed=True, indices=self.start_node, return_predecessors=True, limit=lim
-            )
+            d, p = dijkstra(g, self.start_node, targets, tgt_cost, self._node_xy, goal, limit=lim)
             if math.isinf(lim):
                 return d, p
             best = min(float(d[t]) + c for t, c in zip(targets, tgt_cost, strict=True))
@@ -597,6 +600,34 @@ def _dense(rm: Roadmap, node_cell: np.ndarray, counts: np.ndarray) -> tuple[np.n
     edge_of = np.repeat(np.arange(n_edges), sizes)
     new_sizes = np.bincount(edge_of[keep], minlength=n_edges)
     return flat[keep], np.r_[0, np.cumsum(new_sizes)]
+
+
+def dijkstra(
+    g: csr_matrix,
+    source: int,
+    targets: list[int],
+    tgt_cost: list[float],
+    node_xy: np.ndarray,
+    goal: np.ndarray | None,
+    *,
+    limit: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distances from `source` (inf past `limit`) and predecessors (-9999: none), final for
+    every target that could give the best total: the compiled search (kernels.py) stops once
+    none can beat the best target reached.  Nodes' points `node_xy` and the `goal` point steer
+    it (None: plain Dijkstra)."""
+    n = g.shape[0]
+    d, p = np.empty(n), np.empty(n, dtype=np.int32)
+    tgt = np.array(targets, dtype=np.int64)
+    cost = np.array(tgt_cost, dtype=np.float64)
+    if goal is None:
+        node_xy, goal = _NO_POINTS, np.zeros(2)
+    goal = np.asarray(goal, dtype=np.float64)
+    kernels.dijkstra(g.indptr, g.indices, g.data, source, tgt, cost, limit, node_xy, goal, d, p)
+    return d, p
+
+
+_NO_POINTS = np.zeros((0, 2))
 
 
 def _moves(w: int) -> list[tuple[int, int, int, float]]:

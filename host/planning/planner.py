@@ -123,7 +123,7 @@ class GridPlanner:
             bound = min(bound, direct[0])
         d, pred = ix.node_search(
             [a.node for a in ways_s], [a.cost for a in ways_s],
-            [b.node for b in ways_g], [b.cost for b in ways_g], bound,
+            [b.node for b in ways_g], [b.cost for b in ways_g], bound, ix.points(g),
         )  # fmt: skip
         best_cost, best_b = np.inf, None
         for b in ways_g:

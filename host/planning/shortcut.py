@@ -1,12 +1,11 @@
 """Shortening a valid polyline while keeping every segment clear (string pulling).
 
 Every step only ever replaces segments by ones `Sight` has checked, so the result is as valid as
-the input.  The work is done in a few vectorised rounds rather than one check per vertex:
+the input.  The loops over vertices are compiled (kernels.py); `pull_ends` is one batch:
 
 - `pull_ends`: start and goal jump to the farthest point they see of the dense stretch that
   retracts them onto the roadmap (and straight to each other when they can), one batch.
-- `prune`: check every vertex against the next few in one batch and walk the farthest jumps;
-  a few passes for any length.
+- `prune`: from each vertex kept, jump to the farthest of the next few it sees.
 - `tighten`: slide each vertex towards the chord of its neighbours as far as the segments stay
   clear, which pulls the path onto the obstacle corners it has to go round.
 """
@@ -15,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
 from .sight import Sight
 
 TIGHTEN_STEPS = np.array([1.0, 0.75, 0.5, 0.25])  # fractions of the way to the chord, tried at once
@@ -43,60 +43,27 @@ def pull_ends(sight: Sight, pts: np.ndarray, head: int, tail: int) -> np.ndarray
 
 
 def prune(sight: Sight, pts: np.ndarray, window: int = 5, passes: int = 1) -> np.ndarray:
-    """Windowed greedy: one batch checks every vertex against the next `window` ones, then walk
-    the farthest visible jumps.  Each pass at least halves what a long straight run costs, so a
-    few passes (a few calls) do what one check per vertex would."""
-    offsets = np.arange(2, window + 1)
+    """Windowed greedy: from each vertex kept, jump to the farthest of the next `window` it
+    sees (compiled, kernels.py).  Each pass at least halves what a long straight run costs, so
+    a few passes do what one check per vertex would."""
+    pts = np.ascontiguousarray(pts, dtype=np.float64)
     for _ in range(passes):
         n = len(pts)
         if n < 3:
             break
-        i = np.repeat(np.arange(n - 2), offsets.size)
-        j = i + np.tile(offsets, n - 2)
-        ok = j < n
-        i, j = i[ok], j[ok]
-        vis = np.zeros((n, offsets.size + 1), dtype=bool)
-        vis[:, 0] = True  # the next vertex is always visible: the input is valid
-        vis[i, j - i - 1] = sight.visible(pts[i], pts[j])
-        # Farthest visible jump from each vertex (visibility needn't be monotone: take the last).
-        jump = np.arange(n) + 1 + (offsets.size - np.argmax(vis[:, ::-1], axis=1))
-        keep = [0]
-        k = 0
-        jl = jump.tolist()
-        while k < n - 1:
-            k = min(jl[k], n - 1)
-            keep.append(k)
-        if len(keep) == n:
+        keep = np.empty(n, dtype=np.int64)
+        m = kernels.prune(*sight.args, pts, window, keep)
+        if m == n:
             break
-        pts = pts[keep]
+        pts = pts[keep[:m]]
     return pts
 
 
 def tighten(sight: Sight, pts: np.ndarray, passes: int = 2) -> np.ndarray:
-    pts = pts.copy()
-    k = TIGHTEN_STEPS.size
-    for _ in range(passes):
-        for parity in (1, 2):
-            inner = np.arange(parity, len(pts) - 1, 2)
-            if inner.size == 0:
-                continue
-            prev, cur, nxt = pts[inner - 1], pts[inner], pts[inner + 1]
-            chord = nxt - prev
-            t = np.einsum("ij,ij->i", cur - prev, chord) / np.maximum(
-                np.einsum("ij,ij->i", chord, chord), 1e-12
-            )
-            foot = prev + np.clip(t, 0.0, 1.0)[:, None] * chord
-            cand = cur[:, None, :] + TIGHTEN_STEPS[None, :, None] * (foot - cur)[:, None, :]
-            cand = cand.reshape(-1, 2)
-            m = cand.shape[0]
-            both = sight.visible(
-                np.concatenate([np.repeat(prev, k, axis=0), cand]),
-                np.concatenate([cand, np.repeat(nxt, k, axis=0)]),
-            )
-            ok = (both[:m] & both[m:]).reshape(-1, k)
-            best = np.argmax(ok, axis=1)  # steps are ordered from the chord back to the vertex
-            move = ok[np.arange(inner.size), best]
-            pts[inner[move]] = cand.reshape(-1, k, 2)[np.flatnonzero(move), best[move]]
+    """Slide each vertex towards its neighbours' chord, as far as TIGHTEN_STEPS allows with
+    both its segments clear (compiled, kernels.py)."""
+    pts = np.array(pts, dtype=np.float64)
+    kernels.tighten(*sight.args, pts, TIGHTEN_STEPS, passes)
     return pts
 
 

@@ -6,8 +6,8 @@ needs both cells beside it free: the Moving AI no-corner-cutting rule, extended 
 
 A segment crosses few strips across its minor axis; in each strip it covers one run of cells along
 the major axis, and a prefix sum of blocked cells per row (and per column) answers "is this run
-clear?" with two lookups.  Many segments are checked in one vectorised call, which is what keeps
-string pulling below a millisecond in Python.
+clear?" with two lookups.  Many segments are checked in one call of a compiled loop
+(kernels.py), which is what keeps string pulling well below a millisecond.
 
 Points are in cell units of the unpadded grid (cell (c, r) centred at (c + 0.5, r + 0.5)).
 """
@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-EPS = 1e-9  # widen every interval a little: rounding errs on the side of "touching"
+from . import kernels
+from .kernels import EPS  # widen every interval a little: rounding errs on the side of "touching"
 
 
 class Sight:
@@ -36,9 +37,10 @@ class Sight:
         np.cumsum(blocked, axis=1, dtype=np.int32, out=rows[:, 1:])
         cols = self._table[n_rows:].reshape(w, h + 1)
         np.cumsum(np.ascontiguousarray(blocked.T), axis=1, dtype=np.int32, out=cols[:, 1:])
-        self._base = np.array([0, n_rows])
-        self._stride = np.array([w + 1, h + 1])
         self._limit = np.array([w - 1, h - 1])  # last cell index along the run
+        # What the compiled checks (kernels.py) take: the table (refreshed in place), where
+        # the column table starts, and each table's row stride.
+        self.args = (self._table, n_rows, w + 1, h + 1)
 
     def refresh(self, free_padded: np.ndarray, win: tuple[int, int, int, int]) -> None:
         """Redo the rows and columns through a window (y0, y1, x0, x1) whose cells changed."""
@@ -88,52 +90,15 @@ class Sight:
     def visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """For each pair of points, True when the segment between them touches only free cells.
 
-        The same strips and runs as `runs`, with as few array operations as possible: a query
-        makes a handful of these calls and their fixed cost is most of what it costs.
+        The same strips and runs as `runs`, one compiled loop over the segments (kernels.py): a
+        query makes a handful of these calls, and as numpy batches their fixed cost was most
+        of what a query cost.
         """
-        a = np.asarray(a, dtype=float).reshape(-1, 2)
-        k = a.shape[0]
-        if k == 0:
-            return np.zeros(0, dtype=bool)
-        d = np.asarray(b, dtype=float).reshape(-1, 2) - a
-        steep = np.abs(d[:, 1]) > np.abs(d[:, 0])
-        sw = steep[:, None]
-        p = np.where(sw, a[:, ::-1], a) + 1.0  # (u, v): u along the major axis, padded
-        q = np.where(sw, d[:, ::-1], d)
-        dv = q[:, 1]
-        neg = dv < 0
-        span = np.abs(dv)
-        vmin = p[:, 1] - span * neg
-        u0 = p[:, 0] + q[:, 0] * neg  # u at the low-v end
-        du = np.where(neg, -q[:, 0], q[:, 0])
-        inv = (span > 0) / np.maximum(span, 1e-300)  # 0 for a flat segment: it spans f 0..1
-        s0 = np.floor(vmin - EPS)
-        n = (np.floor(vmin + span + EPS) - s0 + 1.0).astype(np.intp)
-        first = np.cumsum(n) - n
-        per = np.stack(
-            [
-                vmin,
-                vmin + span - 1.0,
-                inv,
-                u0,
-                du,
-                steep * float(self._base[1]),
-                self._stride[0] + steep * float(self._stride[1] - self._stride[0]),
-                s0 - first,
-            ],
-            axis=0,
-        )
-        g = np.repeat(per, n, axis=1)
-        strip = np.arange(g.shape[1]) + g[7]
-        f_lo = np.maximum(strip - g[0], 0.0) * g[2]
-        f_hi = 1.0 - np.maximum(g[1] - strip, 0.0) * g[2]
-        ua = g[3] + f_lo * g[4]
-        ub = g[3] + f_hi * g[4]
-        row = g[5] + strip * g[6]
-        lo = (row + np.floor(np.minimum(ua, ub) - EPS)).astype(np.intp)
-        hi = (row + np.floor(np.maximum(ua, ub) + EPS) + 1.0).astype(np.intp)
-        blocked = self._table[hi] - self._table[lo]
-        return np.add.reduceat(blocked, first) == 0
+        a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2)
+        b = np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2)
+        out = np.empty(a.shape[0], dtype=bool)
+        kernels.visible(*self.args, a, b, out)
+        return out
 
     def cells(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every cell each segment touches: (segment index, flat padded cell index)."""

@@ -1,0 +1,263 @@
+"""Compiled inner loops of a planner query (numba): line of sight, the local search onto the
+roadmap, the climb up the clearance and the node graph's search.
+
+Each replaces a handful of numpy calls or a Python loop whose fixed cost per call (100-150 us a
+line-of-sight batch, measured) was most of what a query cost; each does the same arithmetic in
+the same order as the vectorised code it replaces, so every answer is the same.  `cache=True`
+keeps the machine code on disk (__pycache__): a process compiles once per installed version,
+later ones load it in a fraction of a second.  `warm_up()` loads or compiles them all, so a
+program calls it at start-up rather than paying it in its first query.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+EPS = 1e-9  # sight.py's: widen every interval a little, rounding errs on the side of "touching"
+SQRT2 = math.sqrt(2.0)
+
+
+@njit(cache=True, nogil=True)
+def clear(table, base1, stride0, stride1, ax, ay, bx, by):  # pragma: no cover - compiled
+    """The segment a-b (cell units) touches only free cells: the strips and runs of
+    `Sight.visible` for one segment, with the prefix sums of blocked cells in `table`."""
+    dx, dy = bx - ax, by - ay
+    steep = abs(dy) > abs(dx)
+    if steep:
+        pu, pv, qu, qv = ay + 1.0, ax + 1.0, dy, dx
+        base, stride = float(base1), float(stride1)
+    else:
+        pu, pv, qu, qv = ax + 1.0, ay + 1.0, dx, dy
+        base, stride = 0.0, float(stride0)
+    neg = qv < 0
+    span = abs(qv)
+    vmin = pv - span if neg else pv
+    u0 = pu + qu if neg else pu
+    du = -qu if neg else qu
+    inv = 1.0 / span if span > 0 else 0.0
+    vtop = vmin + span - 1.0
+    s0 = math.floor(vmin - EPS)
+    n = int(math.floor(vmin + span + EPS) - s0 + 1.0)
+    for j in range(n):
+        strip = s0 + j
+        f_lo = max(strip - vmin, 0.0) * inv
+        f_hi = 1.0 - max(vtop - strip, 0.0) * inv
+        ua = u0 + f_lo * du
+        ub = u0 + f_hi * du
+        row = base + strip * stride
+        lo = int(row + math.floor(min(ua, ub) - EPS))
+        hi = int(row + math.floor(max(ua, ub) + EPS) + 1.0)
+        if table[hi] != table[lo]:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def visible(table, base1, stride0, stride1, a, b, out):  # pragma: no cover - compiled
+    """out[i] = the segment from a[i] to b[i] touches only free cells."""
+    for i in range(a.shape[0]):
+        out[i] = clear(table, base1, stride0, stride1, a[i, 0], a[i, 1], b[i, 0], b[i, 1])
+
+
+@njit(cache=True, nogil=True)
+def prune(table, base1, stride0, stride1, pts, window, keep):  # pragma: no cover - compiled
+    """One pass of `shortcut.prune`: from the first vertex on, jump to the farthest of the next
+    `window` vertices seen (the next one always is: the input is valid).  The kept indices go
+    to keep; returns how many."""
+    n = pts.shape[0]
+    keep[0] = 0
+    m = 1
+    k = 0
+    while k < n - 1:
+        nxt = k + 1
+        for j in range(min(k + window, n - 1), k + 1, -1):
+            if clear(table, base1, stride0, stride1, pts[k, 0], pts[k, 1], pts[j, 0], pts[j, 1]):
+                nxt = j
+                break
+        k = nxt
+        keep[m] = k
+        m += 1
+    return m
+
+
+@njit(cache=True, nogil=True)
+def tighten(table, base1, stride0, stride1, pts, steps, passes):  # pragma: no cover - compiled
+    """`shortcut.tighten` in place: each inner vertex (odd ones, then even ones: the neighbours
+    of each stay put meanwhile) slides towards its neighbours' chord by the first fraction in
+    `steps` that keeps both its segments clear."""
+    n = pts.shape[0]
+    for _ in range(passes):
+        for parity in (1, 2):
+            for i in range(parity, n - 1, 2):
+                px, py = pts[i - 1, 0], pts[i - 1, 1]
+                cx, cy = pts[i, 0], pts[i, 1]
+                nx, ny = pts[i + 1, 0], pts[i + 1, 1]
+                chx, chy = nx - px, ny - py
+                t = ((cx - px) * chx + (cy - py) * chy) / max(chx * chx + chy * chy, 1e-12)
+                t = min(max(t, 0.0), 1.0)
+                fx, fy = px + t * chx, py + t * chy
+                for s in range(steps.size):
+                    qx = cx + steps[s] * (fx - cx)
+                    qy = cy + steps[s] * (fy - cy)
+                    if clear(table, base1, stride0, stride1, px, py, qx, qy) and clear(
+                        table, base1, stride0, stride1, qx, qy, nx, ny
+                    ):
+                        pts[i, 0], pts[i, 1] = qx, qy
+                        break
+
+
+@njit(cache=True, nogil=True)
+def nearest_roadmap(free, cell_edge, moves, cell, budget, seen, stamp, prev, queue):
+    """Breadth-first from `cell` to the nearest roadmap cell (cell_edge != -1), in the order of
+    `index._search`; the way back is in prev.  Returns (the cell found or -1, cells discovered).
+
+    `seen[c] == stamp` marks a discovered cell (no clearing between searches); prev and queue
+    are scratch arrays as large as the grid.  budget < 0: no limit."""
+    seen[cell] = stamp
+    prev[cell] = -1
+    queue[0] = cell
+    head, tail = 0, 1
+    while head < tail:
+        if budget >= 0 and tail > budget:
+            return -1, tail
+        c = queue[head]
+        head += 1
+        if cell_edge[c] != -1:
+            return c, tail
+        for m in range(moves.shape[0]):
+            n = c + moves[m, 0]
+            if seen[n] == stamp or not free[n]:
+                continue
+            if moves[m, 1] != 0 and not (free[c + moves[m, 1]] and free[c + moves[m, 2]]):
+                continue
+            seen[n] = stamp
+            prev[n] = c
+            queue[tail] = n
+            tail += 1
+    return -1, tail
+
+
+@njit(cache=True, nogil=True)
+def climb(free, clear, cell_edge, moves, step_len, cell, out):
+    """Up the clearance from `cell`, one valid move at a time, to the roadmap or a stall (the
+    loop of `index.retraction`).  Cells go to out; returns (how many, the way's length)."""
+    k = 0
+    out[k] = cell
+    k += 1
+    cost = 0.0
+    c = cell
+    while cell_edge[c] == -1:
+        best, best_n, best_step = clear[c], -1, 0.0
+        for m in range(moves.shape[0]):
+            n = c + moves[m, 0]
+            if not free[n] or (
+                moves[m, 1] != 0 and not (free[c + moves[m, 1]] and free[c + moves[m, 2]])
+            ):
+                continue
+            if clear[n] > best:
+                best, best_n, best_step = clear[n], n, step_len[m]
+        if best_n < 0:
+            break
+        c = best_n
+        out[k] = c
+        k += 1
+        cost += best_step
+    return k, cost
+
+
+@njit(cache=True, nogil=True)
+def dijkstra(indptr, indices, data, source, targets, tgt_cost, limit, node_xy, goal, dist, pred):
+    """Shortest distances from `source` over a CSR graph; pred[v] = the node before v, -9999 for
+    none; nodes past `limit` stay inf (as scipy's `dijkstra(limit=...)`).
+
+    It stops once no target can be reached at a lower total (distance + target cost) than the
+    best found: every target that could be best then has its final distance, which is all a
+    query reads.  Nodes are taken in order of distance + straight distance to `goal` (A*): an
+    edge is never shorter than the straight line between its nodes, nor a target's cost than
+    the straight line on to the goal, so that order settles each node at its final distance and
+    the stop is exact.  Nodes from node_xy.shape[0] on (the query's start) count 0 to the goal.
+    """
+    n = indptr.size - 1
+    n_xy = node_xy.shape[0]
+    gx, gy = goal[0], goal[1]
+    best = np.inf
+    cheapest = np.inf
+    for t in range(targets.size):
+        cheapest = min(cheapest, tgt_cost[t])
+    dist[:] = np.inf
+    pred[:] = -9999
+    done = np.zeros(n, dtype=np.bool_)
+    heap_f = np.empty(indices.size + 1)  # key: distance + straight distance to the goal
+    heap_v = np.empty(indices.size + 1, dtype=np.int64)
+    dist[source] = 0.0
+    heap_f[0], heap_v[0], size = 0.0, source, 1
+    while size:
+        f, v = heap_f[0], heap_v[0]
+        size -= 1
+        # Pop: move the last entry to the root and sift it down.
+        lf, lv = heap_f[size], heap_v[size]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and heap_f[c + 1] < heap_f[c]:
+                c += 1
+            if heap_f[c] >= lf:
+                break
+            heap_f[i], heap_v[i] = heap_f[c], heap_v[c]
+            i = c
+        heap_f[i], heap_v[i] = lf, lv
+        if done[v]:
+            continue  # an older, longer entry of a settled node
+        d = dist[v]
+        if f > best or d > best - cheapest:
+            break
+        done[v] = True
+        for t in range(targets.size):
+            if targets[t] == v:
+                best = min(best, d + tgt_cost[t])
+        for k in range(indptr[v], indptr[v + 1]):
+            u = indices[k]
+            nd = d + data[k]
+            if done[u] or nd >= dist[u] or nd > limit:
+                continue
+            dist[u] = nd
+            pred[u] = v
+            nf = nd + math.hypot(node_xy[u, 0] - gx, node_xy[u, 1] - gy) if u < n_xy else nd
+            # Push and sift up.
+            i = size
+            size += 1
+            while i > 0:
+                p = (i - 1) >> 1
+                if heap_f[p] <= nf:
+                    break
+                heap_f[i], heap_v[i] = heap_f[p], heap_v[p]
+                i = p
+            heap_f[i], heap_v[i] = nf, u
+
+
+def warm_up() -> None:
+    """Load (or compile, on a cold cache) every kernel: a few seconds once, not in a query."""
+    table = np.zeros(16, dtype=np.int32)
+    pts = np.full((1, 2), 0.5)
+    visible(table, 8, 4, 4, pts, pts, np.zeros(1, dtype=np.bool_))
+    line = np.full((3, 2), 0.5)
+    prune(table, 8, 4, 4, line, 5, np.zeros(3, dtype=np.int64))
+    tighten(table, 8, 4, 4, line, np.ones(1), 1)
+    free = np.ones(9, dtype=np.bool_)
+    free[[0, 1, 2, 3, 5, 6, 7, 8]] = False
+    edge = np.full(9, -1, dtype=np.int32)
+    w = 3
+    moves = np.array([[1, 0, 0], [-1, 0, 0], [w, 0, 0], [-w, 0, 0]], dtype=np.int64)
+    scratch = np.zeros(9, dtype=np.int32)
+    nearest_roadmap(free, edge, moves, 4, -1, scratch, np.int32(1), scratch.copy(), scratch.copy())
+    climb(free, np.zeros(9), edge, moves, np.ones(4), 4, np.zeros(9, dtype=np.int64))
+    indptr = np.array([0, 1, 1], dtype=np.int32)
+    one, two = np.ones(1), np.zeros(2)
+    tgt = np.array([1], dtype=np.int64)
+    dijkstra(indptr, np.array([1], dtype=np.int32), one, 0, tgt, one, np.inf, np.zeros((1, 2)),
+             two, two.copy(), np.zeros(2, dtype=np.int32))  # fmt: skip
