@@ -241,7 +241,8 @@ def dijkstra(indptr, indices, data, source, targets, tgt_cost, limit, node_xy, g
 
 
 def warm_up() -> None:
-    """Load (or compile, on a cold cache) every kernel: a few seconds once, not in a query."""
+    """Load (or compile, on a cold cache) every kernel, with the types the planner passes: a
+    few seconds once, not in a query."""
     table = np.zeros(16, dtype=np.int32)
     pts = np.full((1, 2), 0.5)
     visible(table, 8, 4, 4, pts, pts, np.zeros(1, dtype=np.bool_))
@@ -255,7 +256,7 @@ def warm_up() -> None:
     moves = np.array([[1, 0, 0], [-1, 0, 0], [w, 0, 0], [-w, 0, 0]], dtype=np.int64)
     scratch = np.zeros(9, dtype=np.int32)
     nearest_roadmap(free, edge, moves, 4, -1, scratch, np.int32(1), scratch.copy(), scratch.copy())
-    climb(free, np.zeros(9), edge, moves, np.ones(4), 4, np.zeros(9, dtype=np.int64))
+    climb(free, np.zeros(9, dtype=np.float32), edge, moves, np.ones(4), 4, scratch.copy())
     indptr = np.array([0, 1, 1], dtype=np.int32)
     one, two = np.ones(1), np.zeros(2)
     tgt = np.array([1], dtype=np.int64)

@@ -32,6 +32,7 @@ import numpy as np
 from host import logs
 from host.boards.session import READY, StateChanged, Telemetry
 from host.gateway.service import Service
+from host.planning import kernels as planning_kernels
 from host.planning.dynamic import PathKeeper
 from host.planning.grid import GridFrame
 from host.pose.tracker import BedTracker
@@ -485,10 +486,22 @@ class RoomGateway:
         sys.setswitchinterval(SWITCH_INTERVAL_S)
         self._loop_thread = threading.get_ident()
         self.camera.start()
+        self._warm_planner()
         self.taps.call("start", self)
         self.core.start(self.clock())
         self._flush()
         return self.svc.run()
+
+    def _warm_planner(self) -> None:
+        """The planner's compiled loops loaded on a worker now (compiled, on a cold cache:
+        seconds of a worker's time), not in the first plan; a plan meanwhile waits for them."""
+        t0 = time.perf_counter()
+
+        def ready(_r: object) -> None:
+            logs.event(self.log, "planner_ready", reason="the planner's compiled loops are loaded",
+                       load_s=round(time.perf_counter() - t0, 3))  # fmt: skip
+
+        self.reactor.run_in_thread(planning_kernels.warm_up, on_done=ready, name="planner kernels")
 
 
 def make_planner(s: Any) -> PlanWorker:
