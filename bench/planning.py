@@ -188,6 +188,9 @@ def bench_new_map(results: dict) -> None:
         bench_results.figure(f"planning.new_map_{key}_cpu_ms", r["build_cpu_ms"], "ms", base,
                              "the same in CPU time")  # fmt: skip
         bench_results.figure(f"planning.new_map_{key}_nodes", r["nodes"], "nodes")
+        if skel:
+            bench_results.figure(f"planning.new_map_{key}_wall_x_skeletonize", skel / r["build_ms"],
+                                 "x", base, "skeletonize's wall time over ours")  # fmt: skip
         if skel_cpu:
             x = skel_cpu / r["build_cpu_ms"]
             bench_results.figure(f"planning.new_map_{key}_x_skeletonize", x, "x", base,

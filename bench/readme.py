@@ -50,6 +50,7 @@ CODE = re.compile(r"```.*?```|`[^`\n]*`|<!--.*?-->", re.S)
 # value that is also a measurement somewhere is given with the words around it ("every 0.5 s"):
 # an entry covers a figure where the README has the entry's words around it.
 SPEC: dict[str, str] = {
+    "0.6 s, for a clear sideways lean": "the tracker's side_wait_s default (host/pose/tracker.py)",
     "3 cm by default": "[planning] tracking_allowance_m's default (host/gateway/settings.py)",
     "the 3 cm tracking allowance": "[planning] tracking_allowance_m's default",
     "the 3° that counts as moving": "demo/run.py's turn threshold for the base moving",
@@ -109,7 +110,6 @@ SPEC: dict[str, str] = {
     "10 %": "a budget (recording's CPU); the radio loss a test injects",
     "20 %": "the radio loss the bench injects",
     "30 %": "the 1024x1024 random map's clutter",
-    "1 ms": "the query-time goal",
     "3 ms": "the small-change goal",
     "20×": "the build goal",
     "1.0 s": "the sit-up onset's bar (median)",
@@ -180,7 +180,7 @@ TESTED: dict[str, str] = {
     # faults, end to end
     "150–165 s": "tests/test_e2e_faults.py",
     "0.3–0.8 s": "tests/test_e2e_faults.py",
-    "5–45 %": "tests/test_demo.py (BACKEND=avr, make soak)",
+    "5 %": "tests/test_demo.py (BACKEND=avr, make soak)",
     # the care home over MQTT
     "3.8 s": "tests/test_mqtt.py",
     "1.6 s": "tests/test_mqtt.py",
