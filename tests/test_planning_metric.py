@@ -203,6 +203,17 @@ def test_a_pocket_with_no_way_out_of_the_margin_says_so() -> None:
     assert path.message.endswith("and no way out of its margin from there"), path.message
 
 
+def _random_room(rng: np.random.Generator) -> np.ndarray:
+    """A walled room of 60-120 cells a side with 2-6 boxes of furniture (True: blocked)."""
+    h, w = rng.integers(60, 120, size=2)
+    b = np.zeros((h, w), dtype=bool)
+    b[0], b[-1], b[:, 0], b[:, -1] = True, True, True, True
+    for _ in range(rng.integers(2, 7)):
+        y, x = rng.integers(0, h), rng.integers(0, w)
+        b[y : y + rng.integers(3, 30), x : x + rng.integers(3, 30)] = True
+    return b
+
+
 @given(seed=st.integers(0, 2**32 - 1))
 @settings(max_examples=30, deadline=None)
 def test_starts_in_the_margin_escape_and_starts_in_the_body_never_do(seed: int) -> None:
@@ -212,12 +223,7 @@ def test_starts_in_the_margin_escape_and_starts_in_the_body_never_do(seed: int) 
     start itself, never closer than the body to anything, out of the margin within a short
     way, and with the full clearance after."""
     rng = np.random.default_rng(seed)
-    h, w = rng.integers(60, 120, size=2)
-    b = np.zeros((h, w), dtype=bool)
-    b[0], b[-1], b[:, 0], b[:, -1] = True, True, True, True
-    for _ in range(rng.integers(2, 7)):
-        y, x = rng.integers(0, h), rng.integers(0, w)
-        b[y : y + rng.integers(3, 30), x : x + rng.integers(3, 30)] = True
+    b = _random_room(rng)
     radius, margin = float(rng.uniform(0.1, 0.3)), float(rng.uniform(0.03, 0.1))
     planner = RoomPlanner(b, FRAME, robot_radius=radius, margin=margin)
     padded = planner.roadmap.clearance
@@ -301,12 +307,7 @@ def test_starts_inside_the_body_escape_only_within_the_tolerance(seed: int) -> N
     otherwise planned with an escape leg that starts at the start, never loses clearance, ends
     with the full clearance and is short; everything after it keeps the full clearance."""
     rng = np.random.default_rng(seed)
-    h, w = rng.integers(60, 120, size=2)
-    b = np.zeros((h, w), dtype=bool)
-    b[0], b[-1], b[:, 0], b[:, -1] = True, True, True, True
-    for _ in range(rng.integers(2, 7)):
-        y, x = rng.integers(0, h), rng.integers(0, w)
-        b[y : y + rng.integers(3, 30), x : x + rng.integers(3, 30)] = True
+    b = _random_room(rng)
     radius, margin = float(rng.uniform(0.12, 0.3)), float(rng.uniform(0.03, 0.1))
     tol = float(rng.uniform(0.02, 0.08))
     planner = RoomPlanner(b, FRAME, robot_radius=radius, margin=margin, pose_tolerance=tol)

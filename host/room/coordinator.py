@@ -125,6 +125,12 @@ class DoorChanged:
 ROBOT_REPORTS = ("arrived", "no_path", "pose_lost", "pose_ok", "link_lost", "link_ok", "fault",
                  "unstuck")  # fmt: skip
 STUCK = "STUCK"  # the hold of a robot no plan leaves from
+PERSON_NEAR = "PERSON_NEAR"  # the hold while the person is out of bed near the robot's way
+POSE_LOST = "POSE_LOST"  # ... while the camera has no fix of the robot
+LINK_LOST = "LINK_LOST"  # ... while the radio link is down
+# A robot report that raises a hold, and one that clears it.
+HOLD_RAISED_BY = {"pose_lost": POSE_LOST, "link_lost": LINK_LOST}
+HOLD_CLEARED_BY = {"pose_ok": POSE_LOST, "link_ok": LINK_LOST}
 STUCK_REASON = "robot stuck"  # how the state's reason begins while held STUCK (alerts.py)
 
 
@@ -284,7 +290,7 @@ class Coordinator:
         if isinstance(event, (BedExitImminent, OutOfBed)):
             self._person_in_bed = False
             self._person_since = event.t
-            return self._hold("PERSON_NEAR", event.t)
+            return self._hold(PERSON_NEAR, event.t)
         if isinstance(event, (InBed, Lying, SittingUpStarted, SatUp, LayDown, SittingUpCancelled)):
             if not self._person_in_bed:
                 self._person_in_bed = True
@@ -411,10 +417,10 @@ class Coordinator:
             self.target = ""
             self._no_paths, self.stuck_at = 0, None
             return []
-        if what in ("pose_lost", "link_lost"):
-            return self._hold(what.upper(), t)
-        if what in ("pose_ok", "link_ok"):
-            self._holds.discard(what.replace("_ok", "_lost").upper())
+        if what in HOLD_RAISED_BY:
+            return self._hold(HOLD_RAISED_BY[what], t)
+        if what in HOLD_CLEARED_BY:
+            self._holds.discard(HOLD_CLEARED_BY[what])
             return self._tick(t)
         if what == "unstuck":
             if not self.stuck:
@@ -457,9 +463,9 @@ class Coordinator:
             return self._recall(t, "no sit-up followed its onset")
         if self.state != STOPPED or not self.target:
             return []
-        if "PERSON_NEAR" in self._holds and self._person_in_bed:
+        if PERSON_NEAR in self._holds and self._person_in_bed:
             if t - self._person_since >= self.calm_s:
-                self._holds.discard("PERSON_NEAR")
+                self._holds.discard(PERSON_NEAR)
         if "OBSTACLE" in self._holds and t >= self._next_try:
             self._holds.discard("OBSTACLE")  # try a new plan; "no_path" puts it back
         if self._holds:
@@ -472,7 +478,7 @@ class Coordinator:
         if self._holds or not self._person_in_bed:
             self.target = target
             if not self._person_in_bed:
-                self._holds.add("PERSON_NEAR")
+                self._holds.add(PERSON_NEAR)
             if self.state != STOPPED:
                 why = self._stuck_reason if self.stuck else next(iter(sorted(self._holds)))
                 self._set(STOPPED, t, why)
