@@ -169,6 +169,10 @@ def test_two_rooms_one_broker(tmp_path: Path) -> None:
             pump(robots, lambda: robot_a.paths_since(t_call), 20, "a path at robot A")
             pump(robots, lambda: (carer.last("nightstand/a/state") or {}).get("mission")
                  == "TO_BEDSIDE", 5, "TO_BEDSIDE on MQTT")  # fmt: skip
+            # The call's result may come just after the state (a ready path is sent at once);
+            # until then the last result is the retained command's refusal.
+            pump(robots, lambda: (carer.last("nightstand/a/result") or {}).get("accepted"), 5,
+                 "the call's result on MQTT")  # fmt: skip
             res = carer.last("nightstand/a/result")
             assert res["command"] == "call" and res["accepted"], res
             carer.publish("nightstand/b/command/call", "PRESS")  # room B takes no commands
