@@ -57,7 +57,7 @@ SPEC: dict[str, str] = {
     "6 % of the load": "the onset detector's edge branch: load-drop threshold (host/pose/onset.py)",
     "6 % of the bed's load": "the onset detector's edge branch: its load-drop threshold",
     "at most 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",
-    "waits up to 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",
+    "the other one within 0.6 s": "how long the onset's side stays open (host/pose/tracker.py)",
     "every 8 KB": "the MicroPython loop's GC_EVERY",
     "40 KB more": "the heap's shortfall: 296 KB needed, 256 KB asked",
     "about 2.4 s at most": "PEER_QUIET_S (2 s) plus a handshake's retries (host/radio/session.py)",

@@ -103,13 +103,33 @@ def test_sat_up_at_80hz():
 # ---- issue 13: the sit-up seen as it starts, and which side -------------------------------------
 
 
+def decided_sides(events) -> list[str]:
+    """Per sitting_up_started, the side it ends up with: its own guess, or the sitting_up_side
+    that followed it before the sit-up was resolved."""
+    out = []
+    for i, e in enumerate(events):
+        if e.name != "sitting_up_started":
+            continue
+        side = e.side
+        for f in events[i + 1 :]:
+            if f.name in ("sat_up", "sitting_up_cancelled", "sitting_up_started"):
+                break
+            if f.name == "sitting_up_side":
+                assert f.side != side, (e, f)  # said only when the side changes
+                side = f.side
+        out.append(side)
+    return out
+
+
 def onsets(night, events):
-    """sitting_up_started against every sit-up (in bed or to the edge), from its onset."""
+    """sitting_up_started against every sit-up (in bed or to the edge), from its onset; the side
+    each ends up with."""
     t, onset = truth(night, "sat_up")
     sides = [e.side for e in night.truth if e.name == "sat_up"]
     found = [e for e in events if e.name == "sitting_up_started"]
+    decided = decided_sides(events)
     s = scoring.match([e.t for e in found], t, onset, from_onset=True)
-    right = [found[j].side == side for j, side in zip(s.matched, sides, strict=True) if j >= 0]
+    right = [decided[j] == side for j, side in zip(s.matched, sides, strict=True) if j >= 0]
     return s, np.array(right), found
 
 
@@ -183,11 +203,12 @@ def test_the_side_from_lying_on_either_side(held):
     """From lying on one side, the first moments of a sit-up are the hips and legs going back
     towards the midline, whichever side the person then sits up on: the lean is taken net of
     that return, and where that leaves it unsure (close to none, or against the raw shift by
-    less than half the return) the onset waits for a clearer one.  Five people, each sitting up
-    and moving to the edge from either side towards either side (40 sit-ups): all right.
-    Measured: 40 of 40 (38 of 40 without the wait; the wait delays 5 of the 40 by 0.1-0.5 s),
-    median 1.55 s from the onset."""
-    right, lat = [], []
+    less than half the return) the onset goes with its best guess and the side stays open for
+    a clearer lean (`sitting_up_side` when that says the other side).  Five people, each
+    sitting up and moving to the edge from either side towards either side (40 sit-ups): the
+    side decided right in 40 of 40.  Measured: the guess right in 38 of 40 (both wrong ones
+    corrected 0.1-0.5 s later), median 1.5 s from the onset."""
+    right, guessed, lat = [], [], []
     for seed in range(5):
         for kind in ("sit", "edge"):
             for lie, toward in ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)):
@@ -201,9 +222,13 @@ def test_the_side_from_lying_on_either_side(held):
                 ]
                 up = [e for e in ev if e.name == "sitting_up_started"]
                 assert len(up) == 1 and up[0].t >= onset, (seed, kind, lie, toward, up)
-                right.append(up[0].side == ("right" if toward > 0 else "left"))
+                want = "right" if toward > 0 else "left"
+                right.append(decided_sides(ev)[0] == want)
+                guessed.append(up[0].side == want)
                 lat.append(up[0].t - onset)
+    print("side guessed right", sum(guessed), "of 40; onset median", np.median(lat))
     held("side right from lying on a side", sum(right), "==", len(right), "of 40")
+    held("side guessed right at the onset", sum(guessed), ">=", 36, "of 40")
     held("onset from side lying, median", float(np.median(lat)), "<=", 2.0, "s")
 
 

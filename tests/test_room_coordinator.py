@@ -134,6 +134,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 from host.room.coordinator import (  # noqa: E402
     STATES,
+    BedExitImminent,
     CoordinatorError,
     DoorChanged,
     LayDown,
@@ -142,6 +143,7 @@ from host.room.coordinator import (  # noqa: E402
     RobotReport,
     SatUp,
     SittingUpCancelled,
+    SittingUpSide,
     SittingUpStarted,
     Tick,
     bed_event,
@@ -211,6 +213,36 @@ def test_the_sit_up_on_the_other_side_replans_to_that_side() -> None:
     assert (c.state, c.side) == (TO_BEDSIDE, "right")
 
 
+def test_the_onsets_side_corrected_on_the_way_sends_the_trip_there() -> None:
+    """The onset went with the side the bed guessed; a clearer lean says the other one: the
+    trip goes there, and the sit-up on that side confirms it without another go."""
+    c = Coordinator()
+    assert c.send(SittingUpStarted(10.0, 0.9, "left")) == [
+        Action("go", BEDSIDE, "the person is sitting up", "left")
+    ]
+    assert c.send(SittingUpSide(10.4, "right")) == [
+        Action("go", BEDSIDE, "the person leans towards the other side", "right")
+    ]
+    assert (c.state, c.side, c.tentative) == (TO_BEDSIDE, "right", True)
+    assert c.send(SatUp(12.0, "right")) == []
+    assert (c.state, c.side, c.tentative) == (TO_BEDSIDE, "right", False)
+
+
+def test_a_side_correction_without_a_tentative_trip_sends_nothing() -> None:
+    c = Coordinator()
+    assert c.send(SittingUpSide(10.0, "right")) == []  # no onset trip: nothing to correct
+    assert c.state == AT_BASE
+    c.send(SittingUpStarted(11.0, 0.9, "right"))
+    assert c.send(SittingUpSide(11.3, "right")) == []  # the side it already goes to
+    c.send(BedExitImminent(11.5))
+    assert c.state == STOPPED
+    assert c.send(SittingUpSide(11.6, "left")) == []  # held: it goes there when it goes on
+    assert c.side == "left"
+    assert bed_event("sitting_up_side", 12.0, side="left") == SittingUpSide(12.0, "left")
+    with pytest.raises(CoordinatorError):
+        bed_event("sitting_up_side", 12.0, side="up")
+
+
 def test_a_held_tentative_trip_that_is_called_back_resumes_towards_the_base() -> None:
     c = Coordinator()
     c.send(RobotReport(0.0, "pose_lost"))
@@ -241,6 +273,7 @@ def test_bad_inputs_raise_with_a_reason() -> None:
 
 EVENTS = st.one_of(
     st.builds(SittingUpStarted, st.just(0.0), st.floats(0, 1), st.sampled_from(["left", "right"])),
+    st.builds(SittingUpSide, st.just(0.0), st.sampled_from(["left", "right"])),
     st.builds(SatUp, st.just(0.0), st.sampled_from(["left", "right", None])),
     st.builds(LayDown, st.just(0.0)),
     st.builds(SittingUpCancelled, st.just(0.0)),
@@ -269,7 +302,7 @@ def test_any_sequence_keeps_the_safety_invariants(seq) -> None:
         assert c.state in STATES
         if isinstance(ev, OutOfBed):
             out_of_bed = True
-        elif isinstance(ev, (SatUp, LayDown, SittingUpCancelled, SittingUpStarted)):
+        elif isinstance(ev, (SatUp, LayDown, SittingUpCancelled, SittingUpStarted, SittingUpSide)):
             out_of_bed = False
         elif type(ev).__name__ == "InBed":
             out_of_bed = False

@@ -9,6 +9,7 @@ EVENT_NAMES = (
     "out_of_bed",
     "lying",
     "sitting_up_started",  # a sit-up (or a move to the edge) has begun: the person still moves
+    "sitting_up_side",  # ... and its side, clear now, is not the one it was started with
     "sitting_up_cancelled",  # ... and it was not one: they lay on without sitting up
     "sat_up",
     "lay_down",
@@ -23,8 +24,9 @@ class BedEvent:
     t: float  # s, time of the last sample that decided it
     confidence: float  # 0..1
     pose: str | None = None  # the filtered pose at that moment
-    # sitting_up_started / sat_up: the side of the bed the person sits up towards, from the
-    # bed's lateral centre of pressure ("left" / "right" as the person lies on their back)
+    # sitting_up_started / sitting_up_side / sat_up: the side of the bed the person sits up
+    # towards, from the bed's lateral centre of pressure ("left" / "right" as they lie on their
+    # back)
     side: str | None = None
 
     def to_dict(self) -> dict:

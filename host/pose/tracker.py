@@ -52,8 +52,9 @@ class TrackerConfig:
     # A lean within side_margin (u units) of none does not yet say which side, nor does one that
     # points against the raw sideways shift by less than side_share of the way back to the
     # midline it was taken net of (that return is estimated from how far the sit-up has gone,
-    # and early on the estimate is rough): the onset waits for a clearer lean, at most
-    # side_wait_s after the first candidate, then goes with the best guess.
+    # and early on the estimate is rough).  The onset goes out at once with the best guess, and
+    # the side stays open for a clearer lean, at most side_wait_s: `sitting_up_side` says so
+    # when the side decided is not the one guessed.
     side_margin: float = 0.01
     side_share: float = 0.5
     side_wait_s: float = 0.6
@@ -101,8 +102,8 @@ class BedTracker:
         self._onset_t: float | None = None  # a sitting_up_started not yet resolved
         self._onset_side = "right"
         self._last_onset = -1e18
-        self._cand_t: float | None = None  # the first candidate of the run now waiting on a side
-        self._cand_last = -1e18
+        self._side_open: float | None = None  # an onset's side not yet clear: its first time
+        self._side_last = -1e18  # ... and its latest candidate
         self._u_now = 0.0
         # Where the person lies on their back (lateral CoP): a sit-up ends near it, so the way
         # back to it from a side-lying start is not the side they sit up on (see _lean).
@@ -182,6 +183,10 @@ class BedTracker:
             k = self._ons_i
             self._ons_i += 1
             self._u_now = float(o.u_ref[k] + o.sideways[k])
+            t = float(o.t[k])
+            if self._side_open is not None:
+                self._onset_side_upto(k, t, events)
+                continue
             armed = (
                 self.in_bed
                 and self.baseline is not None
@@ -192,29 +197,50 @@ class BedTracker:
             )
             if not (armed and o.candidate[k]):
                 continue
-            t = float(o.t[k])
-            if self._cand_t is None or t - self._cand_last > cfg.side_wait_s:
-                self._cand_t = t
-            self._cand_last = t
-            # Which way the person leans as they start: the end of a sit-up from lying on
-            # one side can be anywhere, the start of it points the way.
-            sideways = float(o.sideways[k])
-            if o.edge[k]:  # a fifth of the bed's width towards an edge: no return is that large
-                lean, back = sideways, 0.0
-            else:
-                lean, back = self._lean(float(o.footward[k]), sideways, float(o.u_ref[k]))
-            unsure = abs(lean) < cfg.side_margin or (
-                lean * sideways < 0 and abs(lean) < cfg.side_share * abs(back)
-            )
-            if unsure and t - self._cand_t < cfg.side_wait_s:
-                continue
+            lean, unsure = self._side_of(k)
             self._onset_t = self._last_onset = t
-            self._cand_t = None
+            if unsure:
+                self._side_open = self._side_last = t
             c = cfg.onset
             conf = o.drop[k] / (2 * c.edge_drop) if o.edge[k] else o.footward[k] / (2 * c.footward)
             conf = float(min(1.0, conf))
             self._onset_side = "right" if lean > 0 else "left"
             events.append(BedEvent("sitting_up_started", t, conf, self.pose, self._onset_side))
+
+    def _onset_side_upto(self, k: int, t: float, events: list[BedEvent]) -> None:
+        """An onset went out with a guessed side: a clear lean, or the best guess side_wait_s
+        after the first candidate, decides it (a run of candidates broken for longer than that
+        leaves the guess standing)."""
+        o, cfg = self._ons, self.cfg
+        if self._onset_t is None or t - self._side_last > cfg.side_wait_s:
+            self._side_open = None  # resolved (sat up, cancelled, out) or the movement paused
+            return
+        if not o.candidate[k]:
+            return
+        self._side_last = t
+        lean, unsure = self._side_of(k)
+        if unsure and t - self._side_open < cfg.side_wait_s:
+            return
+        self._side_open = None
+        side = "right" if lean > 0 else "left"
+        if side != self._onset_side:
+            self._onset_side = side
+            events.append(BedEvent("sitting_up_side", t, 1.0, self.pose, side))
+
+    def _side_of(self, k: int) -> tuple[float, bool]:
+        """The starting sit-up's sideways lean at onset sample k, and whether it is unsure."""
+        o, cfg = self._ons, self.cfg
+        # Which way the person leans as they start: the end of a sit-up from lying on one side
+        # can be anywhere, the start of it points the way.
+        sideways = float(o.sideways[k])
+        if o.edge[k]:  # a fifth of the bed's width towards an edge: no return is that large
+            lean, back = sideways, 0.0
+        else:
+            lean, back = self._lean(float(o.footward[k]), sideways, float(o.u_ref[k]))
+        unsure = abs(lean) < cfg.side_margin or (
+            lean * sideways < 0 and abs(lean) < cfg.side_share * abs(back)
+        )
+        return lean, unsure
 
     def _lean(self, footward: float, sideways: float, u_ref: float) -> tuple[float, float]:
         """The sideways lean of a starting sit-up (+ towards the sleeper's right), and the way

@@ -44,8 +44,8 @@ ALERT_TITLES = {
 }
 
 # the bed events that say the person is in bed (host.pose.events.EVENT_NAMES)
-IN_BED = ("in_bed", "lying", "sitting_up_started", "sitting_up_cancelled", "sat_up", "lay_down",
-          "restless", "bed_exit_imminent")  # fmt: skip
+IN_BED = ("in_bed", "lying", "sitting_up_started", "sitting_up_side", "sitting_up_cancelled",
+          "sat_up", "lay_down", "restless", "bed_exit_imminent")  # fmt: skip
 MOVING = ("TO_BEDSIDE", "TO_BASE")
 FAULT = "FAULT"
 STOPPED = "STOPPED"

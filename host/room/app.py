@@ -75,8 +75,8 @@ MAX_ESCAPES = 3  # escape legs in a row (each from a stale fix, say) before it c
 # 0.35 m) ends a path of a few cm badly when it starts facing across it (it circles the end from
 # some headings: tests/test_room_stuck.py drives it), and ends a longer one cleanly.
 ESCAPE_LEG_M = 0.5
-IN_BED_EVENTS = ("in_bed", "lying", "sitting_up_started", "sitting_up_cancelled", "sat_up",
-                 "lay_down", "restless", "bed_exit_imminent")  # fmt: skip
+IN_BED_EVENTS = ("in_bed", "lying", "sitting_up_started", "sitting_up_side", "sitting_up_cancelled",
+                 "sat_up", "lay_down", "restless", "bed_exit_imminent")  # fmt: skip
 
 
 # -- outputs --------------------------------------------------------------------------------------

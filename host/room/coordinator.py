@@ -12,7 +12,8 @@ Dispatch on the onset: `SittingUpStarted` (the person is still moving) may send 
 nightstand on its way at once, which saves the seconds a sit-up takes.  Until `SatUp` confirms
 it, that trip is tentative: if the person lies back down instead (`LayDown`,
 `SittingUpCancelled`, `Lying`), or nothing confirms it within `confirm_s`, the nightstand is
-called back: stop, then to the base.
+called back: stop, then to the base.  The onset goes with the side the bed first guessed; if a
+clearer lean then says the other side (`SittingUpSide`), the trip is sent there instead.
 
 Safety first, since the robot drives beside a frail person:
 - a person getting out of bed (`bed_exit_imminent`, `out_of_bed`) while the base moves stops it
@@ -78,6 +79,14 @@ class SittingUpStarted:
     t: float
     confidence: float = 1.0
     side: str | None = None
+
+
+@dataclass(frozen=True)
+class SittingUpSide:
+    """The starting sit-up's side, clear now, is `side`: not the one it was started with."""
+
+    t: float
+    side: str
 
 
 @dataclass(frozen=True)
@@ -174,6 +183,7 @@ Event = (
     InBed
     | Lying
     | SittingUpStarted
+    | SittingUpSide
     | SittingUpCancelled
     | SatUp
     | LayDown
@@ -191,6 +201,7 @@ BED_EVENTS: dict[str, type] = {
     "in_bed": InBed,
     "lying": Lying,
     "sitting_up_started": SittingUpStarted,
+    "sitting_up_side": SittingUpSide,
     "sitting_up_cancelled": SittingUpCancelled,
     "sat_up": SatUp,
     "lay_down": LayDown,
@@ -209,6 +220,8 @@ def bed_event(name: str, t: float, confidence: float = 1.0, side: str | None = N
         return SittingUpStarted(t, confidence, side)
     if cls is SatUp:
         return SatUp(t, side)
+    if cls is SittingUpSide:
+        return SittingUpSide(t, _side(side))
     return cls(t)
 
 
@@ -291,12 +304,17 @@ class Coordinator:
             self._person_in_bed = False
             self._person_since = event.t
             return self._hold(PERSON_NEAR, event.t)
-        if isinstance(event, (InBed, Lying, SittingUpStarted, SatUp, LayDown, SittingUpCancelled)):
+        if isinstance(
+            event,
+            (InBed, Lying, SittingUpStarted, SittingUpSide, SatUp, LayDown, SittingUpCancelled),
+        ):
             if not self._person_in_bed:
                 self._person_in_bed = True
                 self._person_since = event.t
         if isinstance(event, SittingUpStarted):
             return self._onset(event)
+        if isinstance(event, SittingUpSide):
+            return self._onset_side(event)
         if isinstance(event, SatUp):
             return self._sat_up(event)
         if isinstance(event, (LayDown, SittingUpCancelled, Lying)) and self.tentative:
@@ -343,6 +361,16 @@ class Coordinator:
             self._tentative_since = e.t
             self.side = _side(e.side)
             return self._go(BEDSIDE, e.t, "the person is sitting up")
+        return self._tick(e.t)
+
+    def _onset_side(self, e: SittingUpSide) -> list[Action]:
+        """The tentative trip went towards the side the onset guessed; the lean now says the
+        other: the trip goes there instead (a stopped one will when it goes on)."""
+        if not self.tentative or e.side == self.side:
+            return self._tick(e.t)
+        self.side = e.side
+        if self.state == TO_BEDSIDE:
+            return [Action("go", BEDSIDE, "the person leans towards the other side", e.side)]
         return self._tick(e.t)
 
     def _sat_up(self, e: SatUp) -> list[Action]:
