@@ -84,6 +84,29 @@ def test_sit_up_side_picks_the_service_point_and_plans_off_the_loop() -> None:
         assert plan[0].fields["path_id"] == 7 and plan[0].fields["length_m"] > 1.0
 
 
+def test_an_onset_side_corrected_on_the_way_replans_to_the_other_bedside() -> None:
+    """The onset guessed left and the trip set off; the clearer lean says right: a plan from
+    where the robot is now to the right bedside point replaces the trip's path."""
+    c = core()
+    c.start(0.0)
+    see(c, 0.1)
+    c.bed_event(BedEvent("sitting_up_started", 1.0, 0.9, "lying", "left"), 0.2)
+    (goal,) = kinds(c.drain(), PlanGoal)
+    assert goal.goal == (LEFT.x, LEFT.y)
+    worker = PlanWorker(PathKeeper(GridFrame(CELL), 0.3))
+    c.plan_done(worker.run(goal), 0.3)
+    c.drain()
+    c.path_sent(7, 0.3)
+    see(c, 0.6, xy=(0.7, 0.6))
+    c.bed_event(BedEvent("sitting_up_side", 1.4, 1.0, "lying", "right"), 0.7)
+    (goal,) = kinds(c.drain(), PlanGoal)
+    assert goal.goal == (RIGHT.x, RIGHT.y) and goal.start == (0.7, 0.6)
+    assert c.co.state == "TO_BEDSIDE" and c.co.side == "right"
+    c.plan_done(worker.run(goal), 0.8)
+    (path,) = kinds(c.drain(), SendPath)
+    assert path.goal_theta == RIGHT.theta
+
+
 def test_without_a_fresh_fix_nothing_is_planned_until_the_robot_is_seen() -> None:
     c = core()
     c.start(0.0)
