@@ -237,3 +237,39 @@ def test_a_saved_camera_that_does_not_reproduce_the_saved_homography_is_refused(
     path.write_text(json.dumps(doc))
     with pytest.raises(CalibrationError, match="does not reproduce the floor homography"):
         FloorCalibration.load(path)
+
+
+def test_the_plane_check_looks_where_the_markers_are_and_keeps_their_box(tmp_path):
+    """H (8 parameters) and the camera (7) are two fits of the same corners: beyond the markers
+    both extrapolate and drift apart with no error in either (a random room's draw failed its
+    own fresh calibration by 1.1 px at an image corner).  The check compares them over the
+    markers' pixel box, which is saved with the calibration; a file without it is checked over
+    the whole image, and a hand edit is still refused either way."""
+    from host.vision import calibration as C
+
+    calib = _calibration()
+    corners = np.concatenate(list(detect_markers(empty_frames()[0]).values()))
+    u0, v0, u1, v1 = calib.fit_px
+    assert u0 < u1 and v0 < v1
+    assert u0 == pytest.approx(corners[:, 0].min(), abs=2) and v1 == pytest.approx(
+        corners[:, 1].max(), abs=2)  # fmt: skip
+    C._check_plane(calib.H, calib.camera, calib.fit_px)  # the two fits agree over the box
+    i = calib.camera.intrinsics
+    assert 2 * i.cx > u1 and 2 * i.cy > v1  # ... which is inside the image, not all of it
+    path = tmp_path / "room.json"
+    calib.save(path)
+    doc = json.loads(path.read_text())
+    assert doc["camera"]["floor"]["fit_px"] == pytest.approx(list(calib.fit_px))
+    assert FloorCalibration.load(path).fit_px == pytest.approx(calib.fit_px)
+    doc["camera"]["floor"]["camera"]["focal_px"] *= 1.25  # still refused over the box
+    path.write_text(json.dumps(doc))
+    with pytest.raises(CalibrationError, match="apart over the floor markers"):
+        FloorCalibration.load(path)
+    doc["camera"]["floor"]["fit_px"] = [500, 10, 100, 400]
+    path.write_text(json.dumps(doc))
+    with pytest.raises(CalibrationError, match=r"fit_px = \[500, 10, 100, 400\]: must be"):
+        FloorCalibration.load(path)
+    del doc["camera"]["floor"]["fit_px"]  # an older file: the whole image
+    path.write_text(json.dumps(doc))
+    with pytest.raises(CalibrationError, match="apart over the image"):
+        FloorCalibration.load(path)

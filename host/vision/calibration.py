@@ -22,8 +22,12 @@ checked, and refused with what to do rather than kept:
 - the camera model's reprojection rms vs the floor homography's own: a camera that explains the
   markers much worse than the homography does (more than max(1 px, 2 x the homography's rms)) has
   the wrong intrinsics, or a lens the pinhole model does not fit;
-- on load, the saved camera's floor plane vs the saved H over the image: more than
+- the camera's floor plane vs H, when the calibration is made and on every load: more than
   `PLANE_TOLERANCE_PX` apart means they are not one calibration (edited by hand, mixed files).
+  They are compared where the fit speaks for the floor: over the pixel box of the corners it
+  came from (`fit_px`, saved with it; the whole image for a file without one).  Beyond the
+  markers both are extrapolations of the same corners, an 8-parameter fit and a camera's 7,
+  and they drift apart by more than a pixel at the image's corners with no error in either.
 
 The calibration lives in the "floor" key of the room config's "camera" section; the rest of the
 file is kept as it was.  Files from before the camera model (only "H") still load, with a
@@ -61,7 +65,7 @@ NO_CAMERA = (
 
 
 FOCAL_TOLERANCE = 0.05  # configured vs estimated f: 5 % is a few cm at the room's edge
-PLANE_TOLERANCE_PX = 1.0  # saved camera's floor vs saved H, anywhere in the image
+PLANE_TOLERANCE_PX = 1.0  # the camera's floor vs H, anywhere over the markers' pixel box
 MIN_RMS_LIMIT_PX = 1.0  # a camera rms below this is never refused (sensor noise on the corners)
 
 
@@ -101,6 +105,8 @@ class FloorCalibration:
     H: np.ndarray  # floor metres -> pixels (3x3)
     rms_px: float = 0.0  # fit residual, for the installer: more than ~1 px means a bad survey
     camera: CameraModel | None = None  # None: an old, homography-only calibration
+    # the pixel box (u0, v0, u1, v1) of the correspondences it was fitted to; None: unknown
+    fit_px: tuple[float, float, float, float] | None = None
     _inv: dict[float, np.ndarray] = field(default_factory=dict, init=False, repr=False)
 
     @property
@@ -169,10 +175,11 @@ class FloorCalibration:
                 camera = None
         except CameraError as e:
             raise CalibrationError(str(e)) from None
+        box = (*(float(v) for v in pixels.min(axis=0)), *(float(v) for v in pixels.max(axis=0)))
         if camera is not None:
             _check_rms(camera, rms)
-            _check_plane(H, camera)  # what loading it checks: refused now, not at the next start
-        return cls(H, rms, camera)
+            _check_plane(H, camera, box)  # what loading checks: refused now, not at the next start
+        return cls(H, rms, camera, box)
 
     @classmethod
     def from_markers(
@@ -207,6 +214,8 @@ class FloorCalibration:
     # -- config ----------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         d: dict = {"H": self.H.tolist(), "rms_px": self.rms_px}
+        if self.fit_px is not None:
+            d["fit_px"] = list(self.fit_px)
         if self.camera is not None:
             d["camera"] = self.camera.to_dict()
         return d
@@ -233,12 +242,13 @@ class FloorCalibration:
                 raise CalibrationError(f"camera.floor: {e}") from None
             except CalibrationError as e:
                 raise CalibrationError(f"camera.floor: {e}") from None
+            box = _fit_box(d.get("fit_px"))
             if camera is not None:
                 try:
-                    _check_plane(H, camera)
+                    _check_plane(H, camera, box)
                 except CalibrationError as e:
                     raise CalibrationError(f"camera.floor: {e}") from None
-            calib = cls(H, float(d.get("rms_px", 0.0)), camera)
+            calib = cls(H, float(d.get("rms_px", 0.0)), camera, box)
         elif "points" in d:  # four (or more) configured points: {"floor": [x, y], "pixel": [u, v]}
             pts = d["points"]
             calib = cls.from_points([p["floor"] for p in pts], [p["pixel"] for p in pts], size,
@@ -305,18 +315,35 @@ def _check_rms(camera: CameraModel, h_rms: float) -> None:
         )
 
 
-def _check_plane(H: np.ndarray, camera: CameraModel) -> None:
-    """The camera's floor plane must reproduce H over the image: they are one calibration."""
+def _fit_box(v: object) -> tuple[float, float, float, float] | None:
+    if v is None:
+        return None
+    ok = isinstance(v, list) and len(v) == 4 and all(isinstance(x, (int, float)) for x in v)
+    if not ok or not (math.isfinite(sum(v)) and v[0] < v[2] and v[1] < v[3]):
+        raise CalibrationError(
+            f"camera.floor.fit_px = {v!r}: must be the markers' pixel box [u0, v0, u1, v1] with "
+            "u0 < u1 and v0 < v1; re-run the calibration from the floor markers"
+        )
+    return (float(v[0]), float(v[1]), float(v[2]), float(v[3]))
+
+
+def _check_plane(
+    H: np.ndarray, camera: CameraModel, box: tuple[float, float, float, float] | None = None
+) -> None:
+    """The camera's floor plane must reproduce H where the fit speaks for the floor (`box`, the
+    markers' pixel box; None: the whole image): they are one calibration."""
     i = camera.intrinsics
-    uu, vv = np.meshgrid(np.linspace(0, 2 * i.cx, 17), np.linspace(0, 2 * i.cy, 13))
+    u0, v0, u1, v1 = box if box is not None else (0.0, 0.0, 2 * i.cx, 2 * i.cy)
+    uu, vv = np.meshgrid(np.linspace(u0, u1, 17), np.linspace(v0, v1, 13))
     px = np.column_stack([uu.ravel(), vv.ravel()])
     floor = cv2.perspectiveTransform(px.reshape(-1, 1, 2), np.linalg.inv(H)).reshape(-1, 2)
     back = cv2.perspectiveTransform(floor.reshape(-1, 1, 2), camera.plane_H(0.0)).reshape(-1, 2)
     err = float(np.hypot(*(back - px).T).max())
+    where = "over the floor markers" if box is not None else "over the image"
     if not err <= PLANE_TOLERANCE_PX:
         raise CalibrationError(
             f"the camera model does not reproduce the floor homography H (up to {err:.1f} px "
-            f"apart over the image, tolerance {PLANE_TOLERANCE_PX} px), so the two are not one "
+            f"apart {where}, tolerance {PLANE_TOLERANCE_PX} px), so the two are not one "
             "calibration (edited by hand, or taken from different files) or the configured "
             "intrinsics do not fit this camera; re-run the calibration from the floor markers"
         )
