@@ -4,7 +4,8 @@ base elsewhere, another person, a chair pushed into the way at a random point of
 run as `make demo` runs it (demo/run.py: `nightstand sim`, the installation commands, `nightstand
 room run`, `nightstand robot run`), and held against the emulator's ground truth in its
 summary.json.  NIGHTSTAND_E2E_RUNS sets how many random nights (default 50), NIGHTSTAND_E2E_FIRST
-the first seed (default 0: a soak in chunks on a shared machine, e.g. FIRST=20 RUNS=10)."""
+the first seed (default 0: a soak in chunks on a shared machine, e.g. FIRST=20 RUNS=10).
+`make test` runs one of the random nights (SAMPLE_NIGHT)."""
 
 from __future__ import annotations
 
@@ -104,6 +105,22 @@ def test_a_bad_radio_table_is_a_clear_error():
     with pytest.raises(ScenarioError, match="too small for its spikes"):
         from_dict({"radio": {"latency_mean_ms": 1, "spike_p": 0.5}})
     assert from_dict({}).radio is None  # no table: the channel's own defaults
+
+
+SAMPLE_NIGHT = 5  # make test's one random night (a chair pushed in on the way, two replans)
+
+
+@pytest.mark.timeout(RUN_TIMEOUT_S + 60)
+def test_one_random_night(tmp_path, held):
+    """The random nights' bounded sample in the default run (the 50 are make soak's): one
+    seeded room, held as each of the 50 is."""
+    r = run(f"random:{SAMPLE_NIGHT}", tmp_path / "night")
+    report(f"random:{SAMPLE_NIGHT}", r)
+    assert r["success"], (r.get("why"), r.get("events", [])[-10:])
+    held(f"random:{SAMPLE_NIGHT}: collisions", r["collisions"], "==", 0)
+    held(f"random:{SAMPLE_NIGHT}: closest to anything (m)", r["min_clearance_m"], ">=", MARGIN_M,
+         "m")  # fmt: skip
+    assert r["replans"] >= 1, "the chair pushed in on the way was not replanned round"
 
 
 @pytest.mark.slow
