@@ -50,14 +50,15 @@ def smallest_heap_kb(path: Path, script: str, lo: int = 16, hi: int = 4096) -> i
     return hi
 
 
-ORDERED = "from host.robot import mpy_main as m; m.load_cores()"
-# What each of mpy_main's CORES adds to the heap kept, in its import order (a module's share
+# (then the start-up drops its own code, as mpy_main does)
+ORDERED = "from host.robot import mpy_start as m; m.load_cores(); m.forget(); del m"
+# What each of mpy_start's CORES adds to the heap kept, in its import order (a module's share
 # includes the submodules it is first to import), and the interned-string pool after each
 # (qstr_info's n_total_bytes: the pool grows by doubling, and each new block of it lands on
 # whichever module's import needs it).
 PER_MODULE = (
     "import gc, micropython\n"
-    "from host.robot import mpy_main as m; gc.collect(); a = gc.mem_alloc()\n"
+    "from host.robot import mpy_start as m; gc.collect(); a = gc.mem_alloc()\n"
     "for n in m.CORES:\n"
     "    __import__(n); gc.collect(); b = gc.mem_alloc(); print(n, b - a); a = b\n"
     "    micropython.qstr_info()"

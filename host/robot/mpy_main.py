@@ -22,13 +22,14 @@ asks at once (a stop is written to the base in the pass that decided it), exactl
 CPython gateway's `_apply`.  The idle pass allocates nothing but the floats of its clock
 readings (boxed on a 64-bit unix port); the config reader is dropped from memory after start.
 
-Memory: a 256 KB heap is mostly code.  The config reader is loaded first and dropped once read;
-then the big modules are imported largest first, with a collection after each: imported in the
-order their imports happen to run, the same code does not fit in a heap half as large again (the
-loader needs contiguous blocks that the garbage of earlier imports has cut up).  The loop then
-collects every GC_EVERY bytes allocated (why: at GC_EVERY below).  `status.json`
-and the last log line report the heap's peak (live bytes after a collection, sampled with the
-status) and the loop's longest pass.
+Memory: a 256 KB heap is mostly code.  The start-up (host/robot/mpy_start.py) loads the config
+reader first and drops it once read; then the big modules are imported largest first, with a
+collection after each: imported in the order their imports happen to run, the same code does not
+fit in a heap half as large again (the loader needs contiguous blocks that the garbage of earlier
+imports has cut up).  The start-up's own code is dropped too once the Gateway is built.  The loop
+then collects every GC_EVERY bytes allocated (why: at GC_EVERY below).  `status.json` and the last
+log line report the heap's peak (live bytes after a collection, sampled with the status) and the
+loop's longest pass.
 
 Stopping: SIGINT (KeyboardInterrupt) or an exception stops the base (STOP + CLOSE), sends the
 last MISSION_STATE, closes the ports and writes the last status.  On SIGINT the STOP + CLOSE go out
@@ -47,11 +48,6 @@ import sys
 
 from .mpy_state import GatewayError, Log
 
-# Imported largest first, each followed by a collection (see "Memory" above).
-CORES = ("protocol.wire.messages", "protocol.wire.xbee", "protocol.wire.p2os", "protocol.wire.link",
-         "host.radio.endpoint", "host.radio.path_receiver", "host.robot.app", "host.boards.session",
-         "host.robot.mpy_gateway")  # fmt: skip
-
 # A collection after every GC_EVERY bytes allocated, not only when the heap is full: the loop
 # allocates ~11 KB a pass (boxed floats, decoded messages), and garbage left to fill the whole
 # heap scatters what stays alive through it, so a 352-byte dict (a SIP's fields) no longer found
@@ -60,78 +56,27 @@ CORES = ("protocol.wire.messages", "protocol.wire.xbee", "protocol.wire.p2os", "
 GC_EVERY = 8 * 1024
 
 
-# -- the config ------------------------------------------------------------------------------------
-def load_settings(path):
-    """robot.json through the gateway's own reader, as plain values; the reader and the table of
-    the robot's options (host/robot/options.py) are then dropped from memory (they are needed
-    only at start: RobotApp is given every option)."""
-    from host.config import ConfigError
-    from host.gateway.settings import load_gateway_config
-
-    try:
-        s = load_gateway_config(path, "robot")
-    except ConfigError as e:
-        raise GatewayError(e.reason) from None
-    except ImportError:
-        raise GatewayError("%s: MicroPython reads the config as JSON only (no devices_file "
-                           "in TOML): write it with `python -m host.robot.json_config`"
-                           % path) from None  # fmt: skip
-    dev = s.devices
-    for name in ("nightstand", "pioneer", "xbee_robot"):
-        url = getattr(dev, name)
-        if "://" in url:
-            raise GatewayError("%s: devices.%s = %s: under MicroPython a device is a path "
-                               "(/dev/serial/by-id/...), not a URL"
-                               % (path, name, url))  # fmt: skip
-    cfg = {
-        "file": path,
-        "state_dir": s.state_dir,
-        "devices": {"nightstand": dev.nightstand, "pioneer": dev.pioneer,
-                    "xbee_robot": dev.xbee_robot},
-        "radio": s.radio.as_dict(),
-        "log_level": s.logging.level,
-        "app": {"base": s.base.as_dict(), "safety": s.safety.as_dict(),
-                "follower": s.follower.as_dict()},
-    }  # fmt: skip
-    import host
-
-    for name in ("host.gateway.settings", "host.gateway", "host.config", "host.robot.options"):
-        sys.modules.pop(name, None)
-    for name in ("gateway", "config"):  # the package keeps its submodules as attributes too
-        if name in host.__dict__:
-            delattr(host, name)
-    robot = sys.modules["host.robot"]
-    if "options" in robot.__dict__:
-        delattr(robot, "options")
-    return cfg
-
-
-def load_cores():
-    """The gateway's modules, in CORES order; returns the Gateway class."""
-    for name in CORES:
-        __import__(name)
-        gc.collect()
-    from .mpy_gateway import Gateway
-
-    return Gateway
-
-
 def main(argv):
     if len(argv) != 1:
         sys.stderr.write("usage: micropython build/mpy/nightstand_robot.py robot.json\n")
         return 2
     log = Log()
+    from . import mpy_start  # the config reader and the imports: dropped once done (see Memory)
+
     try:
-        cfg = load_settings(argv[0])
+        cfg = mpy_start.load_settings(argv[0])
         log = Log(cfg["log_level"])
         gc.collect()
-        gw = load_cores()(cfg, log)
-        gc.collect()
-        gc.threshold(GC_EVERY)  # (see GC_EVERY)
+        gw = mpy_start.load_cores()(cfg, log)
     except GatewayError as e:
         log.event("error", e.reason, 40)
         sys.stderr.write("nightstand robot: %s\n" % e.reason)
         return 2
+    finally:
+        mpy_start.forget()
+    del mpy_start
+    gc.collect()
+    gc.threshold(GC_EVERY)  # (see GC_EVERY)
     return gw.run()
 
 
