@@ -410,3 +410,18 @@ def test_heading_unwraps_across_pi_in_the_history():
     f.add_odometry(1.0, 0.0, 0.0, -math.pi + 0.1)  # turned +0.2 rad, not -6.08
     f.add_fix(0.5, 0.0, 0.0, math.pi)
     assert f.pose[2] == pytest.approx(-math.pi + 0.1)
+
+
+def test_fusion_keeps_history_s_of_a_fast_odometry_stream_and_interpolates_in_it() -> None:
+    # 100 samples a second along x at 1 m/s: 200 in history_s, more than the ring starts with
+    fusion = PoseFusion(history_s=2.0)
+    for k in range(301):
+        fusion.add_odometry(k / 100, k / 100, 0.0, 0.0)
+    fusion.add_odometry(2.5, 9.0, 9.0, 0.0)  # out of order: ignored
+    assert fusion.pose_time == 3.0 and fusion.odometry == (3.0, 0.0, 0.0)
+    assert fusion.add_fix(0.9, 1.0, 0.0, 0.0) == "too_old"  # the oldest kept is t = 0.99
+    x, y, th, s, turn = fusion._at(1.505)
+    assert math.isclose(x, 1.505, abs_tol=1e-9) and y == 0.0 and th == 0.0 and turn == 0.0
+    assert math.isclose(s, 1.505, abs_tol=1e-9)  # path length from the first sample ever kept
+    assert fusion.add_fix(1.505, 1.505, 0.0, 0.0) == "initialised"
+    assert fusion.pose == pytest.approx((3.0, 0.0, 0.0))

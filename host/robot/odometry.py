@@ -32,12 +32,14 @@ history), "future" (newer than the newest odometry by more than max_lead_s: cloc
 """
 
 import math
+from array import array
 
 from protocol.wire.stats import Counters
 
 from .angles import finite, wrap_angle
 
 _INF = float("inf")
+_WIDTH = 6  # doubles a kept odometry sample takes (PoseFusion)
 
 
 def compose(corr, pose):
@@ -100,18 +102,50 @@ class PoseFusion:
         self.fix_time = None
         self.last_innovation = None  # (dx, dy, dth) of the last accepted fix
         self.stats = FusionStats()
-        # (t, x, y, th unwrapped, path length so far, turn so far), oldest first
-        self._hist = []
+        # The odometry kept: samples (t, x, y, th unwrapped, path length so far, turn so far),
+        # oldest first, in a ring of doubles (_n samples from _first, growing when full): as
+        # tuples of boxed floats each sample held ~160 bytes of a board's heap (MicroPython's
+        # 64-bit port), here 48.
+        self._ring = array("d", bytes(8 * _WIDTH * 32))  # a bytes initializer: its raw items
+        self._first = 0
+        self._n = 0
         self._fix_s = 0.0  # path length / turn at the last accepted fix
         self._fix_turn = 0.0
         self._rejected = []  # corrections implied by the fixes rejected in a row
 
+    # -- the kept odometry -----------------------------------------------------------------------
+    def _at_index(self, i):
+        """Where the i-th kept sample (0: the oldest) starts in the ring."""
+        return (self._first + i) % (len(self._ring) // _WIDTH) * _WIDTH
+
+    def _sample(self, i):
+        """The i-th kept sample (0: the oldest) as (t, x, y, th, s, turn)."""
+        j = self._at_index(i)
+        r = self._ring
+        return (r[j], r[j + 1], r[j + 2], r[j + 3], r[j + 4], r[j + 5])
+
+    def _time(self, i):
+        return self._ring[self._at_index(i)]
+
+    def _last(self):
+        return self._sample(self._n - 1)
+
+    def _grow(self):
+        """Twice the room, the samples copied oldest first (to the start of the new ring)."""
+        old = [self._sample(i) for i in range(self._n)]
+        self._ring = array("d", bytes(2 * 8 * len(self._ring)))
+        self._first = 0
+        r = self._ring
+        for i, sample in enumerate(old):
+            for k in range(_WIDTH):
+                r[i * _WIDTH + k] = sample[k]
+
     # -- odometry -------------------------------------------------------------------------------
     def add_odometry(self, t, x, y, theta):
         """One odometry sample (metres, radians, odometry frame) taken at time t."""
-        h = self._hist
-        if h:
-            last = h[-1]
+        n = self._n
+        if n:
+            last = self._last()
             if t < last[0]:
                 return  # out of order: the history must stay sorted
             th = last[3] + wrap_angle(theta - last[3])
@@ -119,13 +153,22 @@ class PoseFusion:
             turn = last[5] + abs(th - last[3])
         else:
             th, s, turn = theta, 0.0, 0.0
-        h.append((t, x, y, th, s, turn))
+        if n * _WIDTH == len(self._ring):
+            self._grow()
+        j = self._at_index(n)
+        r = self._ring
+        r[j] = t
+        r[j + 1] = x
+        r[j + 2] = y
+        r[j + 3] = th
+        r[j + 4] = s
+        r[j + 5] = turn
+        n += 1
         # Keep history_s of samples (at least two, for interpolation).
-        cut = 0
-        while len(h) - cut > 2 and h[cut + 1][0] < t - self.history_s:
-            cut += 1
-        if cut:
-            self._hist = h[cut:]
+        while n > 2 and self._time(1) < t - self.history_s:
+            self._first = (self._first + 1) % (len(r) // _WIDTH)
+            n -= 1
+        self._n = n
 
     @property
     def initialised(self):
@@ -134,22 +177,22 @@ class PoseFusion:
     @property
     def pose_time(self):
         """Time of the newest odometry (None without any)."""
-        return self._hist[-1][0] if self._hist else None
+        return self._time(self._n - 1) if self._n else None
 
     @property
     def odometry(self):
         """The newest odometry pose (x, y, theta unwrapped), or None."""
-        if not self._hist:
+        if not self._n:
             return None
-        h = self._hist[-1]
+        h = self._last()
         return (h[1], h[2], h[3])
 
     @property
     def pose(self):
         """World pose (x, y, theta in (-pi, pi]) at pose_time; None until initialised."""
-        if self.correction is None or not self._hist:
+        if self.correction is None or not self._n:
             return None
-        h = self._hist[-1]
+        h = self._last()
         x, y, th = compose(self.correction, (h[1], h[2], h[3]))
         return (x, y, wrap_angle(th))
 
@@ -162,9 +205,9 @@ class PoseFusion:
 
         `t` (default: the newest odometry's time) counts as a fix time for fix_age().
         """
-        if not self._hist:
+        if not self._n:
             raise ValueError("PoseFusion.reset: no odometry yet, add_odometry() first")
-        h = self._hist[-1]
+        h = self._last()
         self.correction = correction_for((x, y, theta), (h[1], h[2], h[3]))
         self.fix_time = h[0] if t is None else t
         self._fix_s, self._fix_turn = h[4], h[5]
@@ -178,20 +221,21 @@ class PoseFusion:
 
     def _at(self, t):
         """Interpolated (x, y, th, s, turn) at t, or a rejection reason (str)."""
-        h = self._hist
-        if not h:
+        n = self._n
+        if not n:
             return "no_odometry"
-        if t > h[-1][0]:
-            if t - h[-1][0] > self.max_lead_s:
+        newest = self._time(n - 1)
+        if t > newest:
+            if t - newest > self.max_lead_s:
                 return "future"
-            return h[-1][1:]
-        if t < h[0][0]:
+            return self._last()[1:]
+        if t < self._time(0):
             return "too_old"
-        i = len(h) - 1
-        while h[i - 1][0] > t:
+        i = n - 1
+        while self._time(i - 1) > t:
             i -= 1
-        a = h[i - 1] if i > 0 else h[0]
-        b = h[i]
+        a = self._sample(i - 1 if i > 0 else 0)
+        b = self._sample(i)
         span = b[0] - a[0]
         f = (t - a[0]) / span if span > 0 else 1.0
         return tuple(a[k] + f * (b[k] - a[k]) for k in range(1, 6))
@@ -248,7 +292,7 @@ class PoseFusion:
     def _consistent(self):
         # The fixes are taken at different odometry poses, so compare what each implies for
         # the robot's *current* odometry pose, not the raw correction parameters.
-        h = self._hist[-1]
+        h = self._last()
         here = (h[1], h[2], h[3])
         ref = compose(self._rejected[-1], here)
         for corr in self._rejected[:-1]:
