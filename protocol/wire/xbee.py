@@ -335,48 +335,73 @@ def parse_frame_data(frame_data):
 
 
 # -- outcomes ----------------------------------------------------------------------------------
-# ZigBee 0x8B delivery status -> (short name, what it means for the user / what to do).
-ZIGBEE_DELIVERY = {
-    0x00: ("success", "Delivered."),
-    0x01: ("mac_ack_failure", "No MAC ACK from the next hop: it is off, asleep or out of range."),
-    0x02: ("cca_failure", "Channel busy (CCA failure): interference; retry or change channel."),
-    0x03: ("purged", "Purged: the transmission was attempted before the stack was up."),
-    0x15: ("invalid_endpoint", "Invalid destination endpoint."),
-    0x18: ("no_buffers", "The radio has no free buffers; slow down."),
-    0x21: ("network_ack_failure", "No network ACK from the destination: it may be off or gone."),
-    0x22: ("not_joined", "This radio has not joined a network; check ID/CH and the coordinator."),
-    0x23: ("self_addressed", "The frame was addressed to this radio itself."),
-    0x24: ("address_not_found", "Destination address not found in the network."),
-    0x25: ("route_not_found", "No route to the destination."),
-    0x26: ("broadcast_failed", "No neighbour was heard relaying the broadcast."),
-    0x2B: ("invalid_binding_index", "Invalid binding table index."),
-    0x2C: ("invalid_endpoint", "Invalid endpoint."),
-    0x2D: ("broadcast_aps", "Attempted broadcast with APS transmission."),
-    0x2E: ("broadcast_aps_ee0", "Attempted APS transmission with encryption off (EE=0)."),
-    0x31: ("software_error", "The radio reported a software error."),
-    0x32: ("resource_error", "The radio ran out of buffers or timers; slow down."),
-    0x34: ("no_secure_session", "No secure session established."),
-    0x35: ("encryption_failure", "Encryption failure."),
-    0x74: ("payload_too_large", "RF payload exceeds NP; split it."),
-    0x75: ("indirect_unrequested", "Indirect message unrequested: the end device never polled."),
-}
+# The outcome tables, as text: one "code name sentence" line each (code: 2 hex digits), read by
+# _outcome() a line at a time.  As dicts of tuples they took ~5 KB of a board's heap (each string
+# and tuple an object); this module's __getattr__ still gives them as ZIGBEE_DELIVERY,
+# DELIVERY_802 and AT_STATUS ({code: (short name, what it means / what to do)}).
+# ZigBee 0x8B delivery status.
+_ZIGBEE_DELIVERY = """
+00 success Delivered.
+01 mac_ack_failure No MAC ACK from the next hop: it is off, asleep or out of range.
+02 cca_failure Channel busy (CCA failure): interference; retry or change channel.
+03 purged Purged: the transmission was attempted before the stack was up.
+15 invalid_endpoint Invalid destination endpoint.
+18 no_buffers The radio has no free buffers; slow down.
+21 network_ack_failure No network ACK from the destination: it may be off or gone.
+22 not_joined This radio has not joined a network; check ID/CH and the coordinator.
+23 self_addressed The frame was addressed to this radio itself.
+24 address_not_found Destination address not found in the network.
+25 route_not_found No route to the destination.
+26 broadcast_failed No neighbour was heard relaying the broadcast.
+2B invalid_binding_index Invalid binding table index.
+2C invalid_endpoint Invalid endpoint.
+2D broadcast_aps Attempted broadcast with APS transmission.
+2E broadcast_aps_ee0 Attempted APS transmission with encryption off (EE=0).
+31 software_error The radio reported a software error.
+32 resource_error The radio ran out of buffers or timers; slow down.
+34 no_secure_session No secure session established.
+35 encryption_failure Encryption failure.
+74 payload_too_large RF payload exceeds NP; split it.
+75 indirect_unrequested Indirect message unrequested: the end device never polled.
+"""
 
 # 802.15.4 0x89 status.
-DELIVERY_802 = {
-    0x00: ("success", "Delivered (ACK received, or no ACK was requested)."),
-    0x01: ("no_ack", "No ACK from the destination: off, out of range or a wrong address."),
-    0x02: ("cca_failure", "Channel busy (CCA failure): interference; retry or change channel."),
-    0x03: ("purged", "Purged: the sleeping destination did not poll for the message in time."),
-}
+_DELIVERY_802 = """
+00 success Delivered (ACK received, or no ACK was requested).
+01 no_ack No ACK from the destination: off, out of range or a wrong address.
+02 cca_failure Channel busy (CCA failure): interference; retry or change channel.
+03 purged Purged: the sleeping destination did not poll for the message in time.
+"""
 
 # 0x88 AT response status.
-AT_STATUS = {
-    0x00: ("ok", "OK."),
-    0x01: ("error", "The radio answered ERROR."),
-    0x02: ("invalid_command", "Invalid command: this firmware has no such AT command."),
-    0x03: ("invalid_parameter", "Invalid parameter: the value is out of range for this command."),
-    0x04: ("tx_failure", "Transmission of the (remote) command failed."),
-}
+_AT_STATUS = """
+00 ok OK.
+01 error The radio answered ERROR.
+02 invalid_command Invalid command: this firmware has no such AT command.
+03 invalid_parameter Invalid parameter: the value is out of range for this command.
+04 tx_failure Transmission of the (remote) command failed.
+"""
+
+_TABLES = {"ZIGBEE_DELIVERY": _ZIGBEE_DELIVERY, "DELIVERY_802": _DELIVERY_802,
+           "AT_STATUS": _AT_STATUS}  # fmt: skip
+
+
+def _outcome(table, code):
+    """(name, sentence) of `code` in a table's text, or None."""
+    i = table.find("\n%02X " % code)
+    if i < 0:
+        return None
+    j = table.find(" ", i + 4)
+    return (table[i + 4 : j], table[j + 1 : table.find("\n", j)])
+
+
+def _as_dict(table):
+    out = {}
+    for line in table.split("\n")[1:-1]:
+        code = int(line[:2], 16)
+        out[code] = _outcome(table, code)
+    return out
+
 
 MODEM_STATUS_NAMES = {
     0x00: "hardware_reset",
@@ -390,9 +415,9 @@ MODEM_STATUS_NAMES = {
 }
 
 _OUTCOME_TABLES = {
-    TX_STATUS: (ZIGBEE_DELIVERY, "delivery"),
-    TX_STATUS_802: (DELIVERY_802, "status"),
-    AT_RESPONSE: (AT_STATUS, "status"),
+    TX_STATUS: (_ZIGBEE_DELIVERY, "delivery"),
+    TX_STATUS_802: (_DELIVERY_802, "status"),
+    AT_RESPONSE: (_AT_STATUS, "status"),
 }
 
 
@@ -416,7 +441,9 @@ def delivery_outcome(frame, status=None):
     table = _OUTCOME_TABLES[t][0]
     # The upper bits of an AT response status are reserved/flags on newer firmware, so fall
     # back to the low nibble as digi-xbee does.
-    entry = table.get(status) or (table.get(status & 0x0F) if t == AT_RESPONSE else None)
+    entry = _outcome(table, status) or (
+        _outcome(table, status & 0x0F) if t == AT_RESPONSE else None
+    )
     if entry is None:
         return (
             False,
@@ -825,9 +852,13 @@ class XBeeDecoder:
 
 
 def __getattr__(name):
-    """The radio's side, protocol/wire/xbee_radio.py (rx_packet, tx_status, build, decode, ...),
-    imported on first use: the robot gateway needs none of it, and under MicroPython its code
-    would take heap for good."""
+    """ZIGBEE_DELIVERY, DELIVERY_802 and AT_STATUS as dicts (made from the text tables, kept once
+    asked for); the radio's side, protocol/wire/xbee_radio.py (rx_packet, tx_status, build,
+    decode, ...), imported on first use: the robot gateway needs none of it, and under
+    MicroPython its code would take heap for good."""
+    if name in _TABLES:
+        globals()[name] = table = _as_dict(_TABLES[name])
+        return table
     from . import xbee_radio
 
     try:
