@@ -105,11 +105,8 @@ COMMAND_NAMES = {
     ESTOP: "ESTOP",
 }
 SYNC_NAMES = {SYNC0: "SYNC0", SYNC1: "SYNC1", SYNC2: "SYNC2"}
-COMMAND_NUMBERS = {}
-for _n, _s in COMMAND_NAMES.items():
-    COMMAND_NUMBERS[_s] = _n
-for _n, _s in SYNC_NAMES.items():
-    COMMAND_NUMBERS[_s] = _n
+# COMMAND_NUMBERS (name -> number, the SYNCs' too) is in p2os_server.py: only a command given by
+# name needs it.
 
 HOSTBAUD_CODES = {9600: 0, 19200: 1, 38400: 2, 57600: 3, 115200: 4}
 
@@ -309,6 +306,8 @@ def command_name(cmd):
 def command(cmd, arg=None):
     """Build the packet for command `cmd` (number or name) with no, an int or a string argument."""
     if isinstance(cmd, str):
+        from .p2os_server import COMMAND_NUMBERS
+
         if cmd not in COMMAND_NUMBERS:
             raise P2OSError(f"unknown command name {cmd!r}")
         cmd = COMMAND_NUMBERS[cmd]

@@ -16,6 +16,7 @@ from .p2os import (
     ARG_INT,
     ARG_NINT,
     ARG_STR,
+    COMMAND_NAMES,
     MAX_DATA,
     MAX_INT_ARG,
     OPTIONAL_FIELDS,
@@ -33,6 +34,13 @@ from .p2os import (
     command_name,
 )
 from .stream import Decoded
+
+# command name -> number (the SYNCs' too), for a command given by name
+COMMAND_NUMBERS = {}
+for _n, _s in COMMAND_NAMES.items():
+    COMMAND_NUMBERS[_s] = _n
+for _n, _s in SYNC_NAMES.items():
+    COMMAND_NUMBERS[_s] = _n
 
 _RANGES = {
     "B": (0, 0xFF),
