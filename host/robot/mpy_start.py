@@ -8,10 +8,44 @@ import sys
 
 from .mpy_state import GatewayError
 
-# Imported largest first, each followed by a collection (see "Memory" above).
+# Imported largest first, each followed by a collection (host/robot/mpy_main.py: "Memory").
 CORES = ("protocol.wire.messages", "protocol.wire.xbee", "protocol.wire.p2os", "protocol.wire.link",
          "host.radio.endpoint", "host.radio.path_receiver", "host.robot.app", "host.boards.session",
          "host.robot.mpy_gateway")  # fmt: skip
+
+
+# The catalog's enum constants the robot side names (M.CAUSE_FAULT, ...): protocol/wire/messages.py
+# makes each on first use, as a global of its own, so its dict grows as they come.  Made here, at
+# start: its last growth is a 3.6 KB block, which mid-run (the nightstand board's first event)
+# found no room in a fragmented heap: a MemoryError in the second pass, in 280K.
+# tests/test_robot_mpy_gateway.py checks that every one the gateway's modules name is here.
+CONSTANTS = (
+    "ACK_STATUS_OK",
+    "ACK_STATUS_UNKNOWN_MESSAGE",
+    "ACK_STATUS_UNSUPPORTED",
+    "BOARD_KIND_NIGHTSTAND",
+    "CAUSE_FAULT",
+    "CAUSE_RESET",
+    "DOOR_POSITION_CLOSED",
+    "DOOR_POSITION_OPEN",
+    "LIFT_MOTION_STOP",
+    "MISSION_STATE_STOPPED",
+    "PATH_STATUS_ACCEPTED",
+    "PATH_STATUS_BAD_CHECKSUM",
+    "PATH_STATUS_MISSING_CHUNK",
+    "PATH_STATUS_REFUSED",
+    "PATH_STATUS_STALE",
+    "PATH_STATUS_TOO_LONG",
+    "ROBOT_POSE_FLAG_ARRIVED",
+    "ROBOT_POSE_FLAG_FOLLOWING",
+    "ROBOT_POSE_FLAG_HOLDING",
+    "ROBOT_POSE_FLAG_STOPPED",
+    "STOP_REASON_FAULT",
+    "STOP_REASON_HOST",
+    "STOP_REASON_LINK_LOST",
+    "STOP_REASON_POSE_LOST",
+    "TRAY_MOTION_STOP",
+)
 
 
 # -- the config ------------------------------------------------------------------------------------
@@ -61,10 +95,15 @@ def load_settings(path):
 
 
 def load_cores():
-    """The gateway's modules, in CORES order; returns the Gateway class."""
+    """The gateway's modules, in CORES order, and the CONSTANTS; returns the Gateway class."""
     for name in CORES:
         __import__(name)
         gc.collect()
+    from protocol.wire import messages
+
+    for name in CONSTANTS:
+        getattr(messages, name)
+    gc.collect()
     from .mpy_gateway import Gateway
 
     return Gateway
