@@ -46,7 +46,7 @@ soak: $(STAMP)
 SCENARIO ?= demo
 BACKEND  ?= python
 ROBOT    ?= cpython
-ROBOT_HEAP ?= 296K
+ROBOT_HEAP ?= 280K
 demo: $(STAMP)
 ifeq ($(BACKEND),avr)
 	$(MAKE) -s -C firmware images

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import re
 import signal
 import subprocess
 import sys
@@ -22,6 +24,7 @@ from test_robot_gateway import GOAL, START, Room, drive_until_moving, nightstand
 
 from host import logs
 from host.robot import mpy_build
+from host.robot.mpy_start import CONSTANTS
 from host.statedir import read_key
 from protocol.wire import messages as M
 from sim_devices.home import Home
@@ -29,11 +32,11 @@ from sim_devices.nightstand_board import hand_mv
 
 ROOT = Path(__file__).resolve().parent.parent
 # The heap the gateway runs in (micropython -X heapsize).  The target is 256K (an RP2350, or an
-# ESP32 without PSRAM); on this 64-bit unix port its code (the .mpy tree, with the config reader's
-# leftovers) stays at 251 KB and a mission peaks at about 284 KB live, runs in 296K and not in
-# 288K (README, Known gaps): 296K is what it is held to here.
-HEAP = "296K"
-HEAP_BYTES = 296 * 1024
+# ESP32 without PSRAM); on this 64-bit unix port its code (the .mpy tree) stays at about 236 KB
+# and a mission peaks at about 268-272 KB live: it ran in 276K, not in 272K (README, Known gaps),
+# and is held to 280K here.
+HEAP = "280K"
+HEAP_BYTES = 280 * 1024
 
 
 class MpyRobot:
@@ -182,6 +185,30 @@ def test_a_bad_config_is_one_line_and_exit_2(tmp_path):
     assert proc.stderr.splitlines()[-1] == (
         f"nightstand robot: {folder / 'robot.json'}: base.max_speed_mps = 3.0: must be at most 1.0"
     ), proc.stderr
+
+
+def test_the_start_up_makes_every_catalog_constant_the_gateway_names():
+    """protocol/wire/messages.py makes an enum constant (M.CAUSE_FAULT) on first use; the start-up
+    makes each one that the modules the gateway loads name (mpy_start.CONSTANTS), so that the
+    module's dict does not grow mid-run."""
+    mpy_build.build()
+    code = "import sys; from host.robot import mpy_start as m; m.load_cores(); print(*sys.modules)"
+    proc = subprocess.run(
+        [mpy_build.micropython_exe(), "-X", f"heapsize={HEAP}", "-c", code],
+        cwd=mpy_build.DEFAULT_OUT, env=dict(os.environ, MICROPYPATH=str(mpy_build.DEFAULT_OUT)),
+        capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    named = set()
+    for mod in proc.stdout.split():
+        path = ROOT / (mod.replace(".", "/") + ".py")
+        if not path.exists():
+            path = ROOT / mod.replace(".", "/") / "__init__.py"
+        if path.exists():
+            named |= set(re.findall(r"\bM\.([A-Z][A-Z0-9_]+)", path.read_text()))
+    made_on_use = {n for n in named if M._CATALOG.constant(n) is not None}
+    assert "CAUSE_FAULT" in made_on_use  # (the scan found the robot core's)
+    assert made_on_use <= set(CONSTANTS), sorted(made_on_use - set(CONSTANTS))
 
 
 @pytest.mark.slow  # ~2 min: the sim, the room gateway and this one as three processes

@@ -2,7 +2,7 @@
 
     python -m host.robot.json_config robot.toml          # once, on CPython: robot.json beside it
     python -m host.robot.mpy_build                       # once: the .mpy tree in build/mpy
-    micropython -X heapsize=296K build/mpy/nightstand_robot.py robot.json
+    micropython -X heapsize=280K build/mpy/nightstand_robot.py robot.json
 
 (the tree's launcher script, not `-m host.robot.mpy_main`: `-m` puts the current directory first
 on the import path, so started in the repository it would compile the .py sources on the device;
@@ -51,8 +51,8 @@ from .mpy_state import GatewayError, Log
 # A collection after every GC_EVERY bytes allocated, not only when the heap is full: the loop
 # allocates ~11 KB a pass (boxed floats, decoded messages), and garbage left to fill the whole
 # heap scatters what stays alive through it, so a 352-byte dict (a SIP's fields) no longer found
-# room in a heap with ~20 KB free.  ~0.8 ms a collection; a mission then runs in 296K (without it,
-# one failed in 304K).
+# room in a heap with ~20 KB free.  ~0.8 ms a collection; a mission then ran in 296K (without it,
+# one failed in 304K; since then the code and the live data shrank: it runs in 280K).
 GC_EVERY = 8 * 1024
 
 
