@@ -6,11 +6,11 @@
 - Heap kept and bytes allocated by importing the core, .mpy vs .py.
 - Bytes allocated per SIP by BaseSession (feed + events + poll), next to the P2OS decoder's share.
 - The robot gateway's main loop (host/robot/mpy_main.py): the smallest heap its modules load in
-  from the .mpy tree, imported largest first with a collection after each (what mpy_main does),
+  from the .mpy tree, imported largest first with a collection after each (what mpy_start does),
   next to the same modules imported in their natural order and to the .py sources compiled on
   the device (the baselines), what stays allocated (next to the same tree compiled without
-  mpy_build's mpy-cross options, the baseline), and each module's share of it with the
-  interned-string pool's size after it.
+  mpy_build's mpy-cross options, the baseline), what a 256K heap can allocate at all, and each
+  module's share of it with the interned-string pool's size after it.
 """
 
 from __future__ import annotations
@@ -66,7 +66,14 @@ PER_MODULE = (
 QSTR = re.compile(r"n_qstr=(\d+), n_str_data_bytes=(\d+), n_total_bytes=(\d+)")
 # The tree without mpy-cross's options (host/robot/mpy_build.MPY_CROSS_OPTIONS): the baseline.
 PLAIN_OUT = ROOT / "build" / "mpy-plain"
-NATURAL = "import host.robot.mpy_gateway"
+# (the start-up's enum constants made too, as load_cores does: the same work in either order)
+NATURAL = (
+    "import host.robot.mpy_gateway\n"
+    "from protocol.wire import messages\n"
+    "from host.robot.mpy_start import CONSTANTS\n"
+    "for n in CONSTANTS:\n"
+    "    getattr(messages, n)"
+)
 
 
 def _code(
@@ -129,9 +136,16 @@ def gateway_heaps() -> None:
     results.figure("mpy_robot.gateway_kept_py_kb", kept_src, "KB", gb)
     results.figure("mpy_robot.gateway_kept_plain_mpy_kb", plain, "KB", gb,
                    f"kept after the imports, .mpy without {opts}")  # fmt: skip
+    # What a 256K heap has to give (its allocation tables come out of it): the gateway's peak
+    # live bytes plus the room its garbage needs must fit in this.
+    usable = _code(256, "import gc; print(gc.mem_free() + gc.mem_alloc())")
+    usable_kb = int(usable.stdout) / 1024
+    print(f"allocatable in `-X heapsize=256K`                  {usable_kb:6.0f} KB")
+    results.figure("mpy_robot.heap_256k_usable_kb", usable_kb, "KB", gb,
+                   "allocatable in a 256K heap")  # fmt: skip
     out = _code(2048, PER_MODULE).stdout.splitlines()
     print(
-        "kept per module (.mpy), in mpy_main's import order, with the submodules it imports first,"
+        "kept per module (.mpy), in mpy_start's import order, with the submodules it imports first,"
         " and the interned-string pool after it (its blocks are in the module's share):"
     )
     for line, pool in zip(out[::2], out[1::2], strict=True):

@@ -59,7 +59,7 @@ SPEC: dict[str, str] = {
     "at most 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",
     "waits up to 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",
     "every 8 KB": "the MicroPython loop's GC_EVERY",
-    "40 KB more": "the heap's shortfall: 296 KB needed, 256 KB asked",
+    "24 KB more": "the heap's shortfall: 280 KB needed, 256 KB asked",
     "about 2.4 s at most": "PEER_QUIET_S (2 s) plus a handshake's retries (host/radio/session.py)",
     # protocol and links
     "200 ms": "the board link's last retransmission delay (25, 50, 100, 200 ms)",
@@ -153,9 +153,9 @@ TESTED: dict[str, str] = {
     "0.60 s": "tests/test_pose_events.py",
     "0.90 s": "tests/test_pose_events.py",
     # the robot's core and its MicroPython gateway
-    "282–285 KB": "tests/test_robot_mpy_gateway.py",
-    "296 KB": "tests/test_robot_mpy_gateway.py (its HEAP)",
-    "288 KB": "tests/test_robot_mpy_gateway.py",
+    "267–270 KB": "tests/test_robot_mpy_gateway.py",
+    "280 KB": "tests/test_robot_mpy_gateway.py (its HEAP)",
+    "276 KB": "tests/test_robot_mpy_gateway.py",
     "27–52 ms": "tests/test_robot_mpy_gateway.py",
     "171 ms": "tests/test_robot_mpy_gateway.py",
     "10–13 KB": "tests/test_robot_mpy_gateway.py",
