@@ -6,11 +6,11 @@
 - Heap kept and bytes allocated by importing the core, .mpy vs .py.
 - Bytes allocated per SIP by BaseSession (feed + events + poll), next to the P2OS decoder's share.
 - The robot gateway's main loop (host/robot/mpy_main.py): the smallest heap its modules load in
-  from the .mpy tree, imported largest first with a collection after each (what mpy_main does),
+  from the .mpy tree, imported largest first with a collection after each (what mpy_start does),
   next to the same modules imported in their natural order and to the .py sources compiled on
   the device (the baselines), what stays allocated (next to the same tree compiled without
-  mpy_build's mpy-cross options, the baseline), and each module's share of it with the
-  interned-string pool's size after it.
+  mpy_build's mpy-cross options, the baseline), what a 256K heap can allocate at all, and each
+  module's share of it with the interned-string pool's size after it.
 """
 
 from __future__ import annotations
@@ -50,14 +50,15 @@ def smallest_heap_kb(path: Path, script: str, lo: int = 16, hi: int = 4096) -> i
     return hi
 
 
-ORDERED = "from host.robot import mpy_main as m; m.load_cores()"
-# What each of mpy_main's CORES adds to the heap kept, in its import order (a module's share
+# (then the start-up drops its own code, as mpy_main does)
+ORDERED = "from host.robot import mpy_start as m; m.load_cores(); m.forget(); del m"
+# What each of mpy_start's CORES adds to the heap kept, in its import order (a module's share
 # includes the submodules it is first to import), and the interned-string pool after each
 # (qstr_info's n_total_bytes: the pool grows by doubling, and each new block of it lands on
 # whichever module's import needs it).
 PER_MODULE = (
     "import gc, micropython\n"
-    "from host.robot import mpy_main as m; gc.collect(); a = gc.mem_alloc()\n"
+    "from host.robot import mpy_start as m; gc.collect(); a = gc.mem_alloc()\n"
     "for n in m.CORES:\n"
     "    __import__(n); gc.collect(); b = gc.mem_alloc(); print(n, b - a); a = b\n"
     "    micropython.qstr_info()"
@@ -65,7 +66,14 @@ PER_MODULE = (
 QSTR = re.compile(r"n_qstr=(\d+), n_str_data_bytes=(\d+), n_total_bytes=(\d+)")
 # The tree without mpy-cross's options (host/robot/mpy_build.MPY_CROSS_OPTIONS): the baseline.
 PLAIN_OUT = ROOT / "build" / "mpy-plain"
-NATURAL = "import host.robot.mpy_gateway"
+# (the start-up's enum constants made too, as load_cores does: the same work in either order)
+NATURAL = (
+    "import host.robot.mpy_gateway\n"
+    "from protocol.wire import messages\n"
+    "from host.robot.mpy_start import CONSTANTS\n"
+    "for n in CONSTANTS:\n"
+    "    getattr(messages, n)"
+)
 
 
 def _code(
@@ -128,9 +136,16 @@ def gateway_heaps() -> None:
     results.figure("mpy_robot.gateway_kept_py_kb", kept_src, "KB", gb)
     results.figure("mpy_robot.gateway_kept_plain_mpy_kb", plain, "KB", gb,
                    f"kept after the imports, .mpy without {opts}")  # fmt: skip
+    # What a 256K heap has to give (its allocation tables come out of it): the gateway's peak
+    # live bytes plus the room its garbage needs must fit in this.
+    usable = _code(256, "import gc; print(gc.mem_free() + gc.mem_alloc())")
+    usable_kb = int(usable.stdout) / 1024
+    print(f"allocatable in `-X heapsize=256K`                  {usable_kb:6.0f} KB")
+    results.figure("mpy_robot.heap_256k_usable_kb", usable_kb, "KB", gb,
+                   "allocatable in a 256K heap")  # fmt: skip
     out = _code(2048, PER_MODULE).stdout.splitlines()
     print(
-        "kept per module (.mpy), in mpy_main's import order, with the submodules it imports first,"
+        "kept per module (.mpy), in mpy_start's import order, with the submodules it imports first,"
         " and the interned-string pool after it (its blocks are in the module's share):"
     )
     for line, pool in zip(out[::2], out[1::2], strict=True):
