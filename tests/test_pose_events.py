@@ -249,9 +249,9 @@ def test_sitting_up_started_on_forty_eight_hours_of_nights(held):
     from the onset (3.4 s before the second branch for moves to the edge), side right in 48 of
     48 (the onset's own guess in 47, one corrected by `sitting_up_side`; 43 before the lean was
     taken net of the way back to the midline).  The p95 is the moves to the edge (12 of the 48):
-    for their first 1.5 s the trunk's rise towards the foot end and the legs' swing towards the head end cancel
-    along the bed, the head's swing away from the edge and the hips' travel towards it cancel
-    across it, and the load's transient is no larger than a limb movement's
+    for their first 1.5 s the trunk's rise towards the foot end and the legs' swing towards the
+    head end cancel along the bed, the head's swing away from the edge and the hips' travel
+    towards it cancel across it, and the load's transient is no larger than a limb movement's
     (`bench.pose.first_seconds`), so they are seen late (the second branch) or with their
     sat_up."""
     lat, right, missed, false, n = [], [], 0, 0, 0
