@@ -285,6 +285,13 @@ def test_limit_switches_read_through_pull_ups(nightstand):
     assert nightstand.cmd(b"L") == "L 10"
 
 
+def test_int1_at_low_level_fires_while_enabled_and_low(nightstand):
+    # the harness turns simavr's per-cycle level polling off while INT1 is disabled (the
+    # nightstand's light is on INT1's pin): enabled, a low pin must still fire it again and
+    # again, whether it was low before INT1 was enabled or went low after
+    assert nightstand.cmd(b"X") == "X 32 32"
+
+
 def test_servo_pulses_are_measured(nightstand):
     h = nightstand.h
     time.sleep(0.1)

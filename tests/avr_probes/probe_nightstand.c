@@ -10,6 +10,9 @@
  *   L / l        limit switches with / without pull-ups -> "L <top><bottom>\n"
  *   T            milliseconds since boot           -> "T <8 hex digits>\n"
  *   W            watchdog reset (15 ms)
+ *   X            INT1 (PD3) at low level: enabled with the pin already low, then enabled with
+ *                the pin high and the pin then pulled low -> "X <count> <count>\n" (2 hex
+ *                digits each: how often INT1_vect ran in 2 ms; it disables itself at 0x32)
  * At boot it prints "B <MCUSR>\n".  The status log is the TWSR value of every TWI interrupt. */
 #include <avr/wdt.h>
 #include <util/delay.h>
@@ -146,6 +149,31 @@ static void nunchuck_read(void)
     put('\n');
 }
 
+/* ---- INT1 in low-level mode: it fires for as long as the pin is low and it is enabled ------- */
+static volatile uint8_t int1_runs;
+
+ISR(INT1_vect)
+{
+    if (++int1_runs >= 0x32)
+        EIMSK &= ~(1 << INT1);
+}
+
+static uint8_t int1_level(uint8_t low_first)
+{
+    PORTD |= 1 << PD3;
+    DDRD |= 1 << PD3;                         /* the pin is an output: the probe drives it */
+    EICRA &= ~((1 << ISC11) | (1 << ISC10)); /* low level */
+    int1_runs = 0;
+    if (low_first)
+        PORTD &= ~(1 << PD3);
+    EIMSK |= 1 << INT1;
+    PORTD &= ~(1 << PD3);
+    _delay_ms(2);
+    EIMSK &= ~(1 << INT1);
+    PORTD |= 1 << PD3; /* high again: a low pin costs simavr a poll on every cycle */
+    return int1_runs;
+}
+
 static uint16_t adc_read(void)
 {
     ADMUX = (1 << REFS0) | NS_IR_ADC_CHANNEL; /* AVcc reference */
@@ -217,6 +245,16 @@ int main(void)
             put_hex(millis(), 8);
             put('\n');
             break;
+        case 'X': {
+            uint8_t a = int1_level(1);
+            uint8_t b = int1_level(0);
+            put_str("X ");
+            put_hex(a, 2);
+            put(' ');
+            put_hex(b, 2);
+            put('\n');
+            break;
+        }
         case 'W':
             wdt_enable(WDTO_15MS);
             for (;;)

@@ -20,6 +20,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "avr_extint.h"
 #include "avr_ioport.h"
 #include "sim_elf.h"
 #include "sim.h"
@@ -92,6 +93,75 @@ void redrive_inputs(sim_t *s)
     }
 }
 
+/* ---- INT0/INT1 level triggering ---------------------------------------------------------------
+ * simavr 1.6 starts polling an INTn pin on every cycle once it goes low with the sense control
+ * at "low level" (ISC = 00, the reset value), whether or not EIMSK enables the interrupt, and
+ * polls until the pin goes high again.  The poll is a one-cycle timer, so a sleeping core was
+ * stepped a cycle at a time as well.  The nightstand's light output (PD3 = INT1) is low whenever
+ * the light is off: the core ran at a fraction of simavr's speed and idle sleep saved nothing.
+ * A disabled INTn does nothing on the chip, so the harness keeps simavr's level polling only
+ * while EIMSK enables that interrupt.  Enabling it with the pin already low in level mode
+ * replays the falling edge to the module, which fires the interrupt and starts simavr's own
+ * polling, as the hardware would fire at once. */
+static avr_extint_t *extint_module(avr_t *avr)
+{
+    for (avr_io_t *io = avr->io_port; io; io = io->next)
+        if (!strcmp(io->kind, "extint"))
+            return (avr_extint_t *)io;
+    return NULL;
+}
+
+static int pin_level(avr_t *avr, uint32_t port_ioctl, int bit)
+{
+    avr_ioport_state_t st;
+    if (avr_ioctl(avr, AVR_IOCTL_IOPORT_GETSTATE(port_ioctl & 0xFF), &st) < 0)
+        return 1;
+    return (st.pin >> bit) & 1;
+}
+
+/* Level polling on for the enabled INTn, off for the others; `newly` is the EIMSK bits just
+ * set. */
+static void extint_follow_enable(sim_t *s, uint8_t newly)
+{
+    avr_extint_t *x = s->extint;
+    if (!x)
+        return;
+    for (int i = 0; i < EXTINT_COUNT; i++) {
+        if (!x->eint[i].port_ioctl || !x->eint[i].isc[1].reg)
+            continue; /* no such INT, or one without a level mode */
+        int on = avr_regbit_get(s->avr, x->eint[i].vector.enable);
+        x->eint[i].strict_lvl_trig = on;
+        if (!on || !((newly >> x->eint[i].vector.enable.bit) & 1) ||
+            avr_regbit_get(s->avr, x->eint[i].isc[0]) || avr_regbit_get(s->avr, x->eint[i].isc[1]))
+            continue;
+        /* just enabled at low level.  The chip keeps INTFn clear in level mode; simavr sets it
+         * when the pin goes low while the interrupt is disabled, and then never fires. */
+        avr_regbit_clear(s->avr, x->eint[i].vector.raised);
+        if (!pin_level(s->avr, x->eint[i].port_ioctl, x->eint[i].port_pin)) {
+            avr_raise_irq(x->io.irq + i, 1);
+            avr_raise_irq(x->io.irq + i, 0);
+        }
+    }
+}
+
+static void eimsk_write(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *param)
+{
+    uint8_t before = avr->data[addr];
+    avr_core_watch_write(avr, addr, v);
+    extint_follow_enable(param, (uint8_t)(v & ~before));
+}
+
+static void extint_init(sim_t *s)
+{
+    s->extint = extint_module(s->avr);
+    if (!s->extint)
+        return;
+    avr_io_addr_t eimsk = s->extint->eint[0].vector.enable.reg;
+    if (eimsk)
+        avr_register_io_write(s->avr, eimsk, eimsk_write, s);
+    extint_follow_enable(s, 0); /* after the reset in avr_init(): every INTn is disabled */
+}
+
 /* ---- resets ---------------------------------------------------------------------------------- */
 /* A pseudo I/O module: avr_reset() calls its reset hook (before the core's own modules, which
  * are registered earlier and so come later in the list).  The work is deferred to the main loop,
@@ -115,6 +185,7 @@ static void after_reset(sim_t *s)
     } else if (avr_regbit_get(s->avr, s->avr->reset_flags.wdrf)) {
         s->watchdog_resets++;
     }
+    extint_follow_enable(s, 0); /* simavr's reset turned level polling back on */
     uart_bridge_on_reset(s);
     models_on_reset(s);
     extern void arm_tick(sim_t * s);
@@ -238,6 +309,7 @@ int main(int argc, char **argv)
     s->avr->sleep = no_sleep;
 
     avr_register_io(s->avr, &reset_io);
+    extint_init(s);
     models_init(s);
     if (uart_bridge_init(s, link) != 0)
         return 1;

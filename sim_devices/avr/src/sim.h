@@ -174,6 +174,7 @@ typedef struct sim {
     int limit_top_closed, limit_bottom_closed;
     int ir_mv;
     driven_port_t ports[3]; /* B, C, D */
+    struct avr_extint_t *extint; /* simavr's INTn module: its level polling follows EIMSK */
     /* resets */
     int reset_seen;        /* set by the reset hook, handled by the main loop */
     uint64_t resets, watchdog_resets, external_resets;
