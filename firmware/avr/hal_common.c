@@ -3,6 +3,7 @@
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/sleep.h>
 #include <avr/wdt.h>
 
 #include "../hal/hal.h"
@@ -211,6 +212,22 @@ void hal_uart_kick(void)
 uint8_t hal_uart_tx_idle(void)
 {
     return tx_head == tx_tail && (UCSR0A & _BV(TXC0));
+}
+
+/* Idle sleep (SMCR = SE, set once by the caller) until the next interrupt, unless there is work
+ * the pass that just ended has not seen: a received byte, or a clock tick since it read the
+ * clock (`ms`, the low byte of that reading).  Checked with interrupts masked, and SEI runs
+ * the SLEEP after it before any interrupt: one that comes after the check ends the sleep
+ * instead of waiting (up to a tick) for the next one. */
+void hal_idle(uint8_t ms)
+{
+    cli();
+    /* only the clock's low byte (little-endian): a volatile uint32_t would load all four */
+    if (rx_head == rx_tail && *(volatile uint8_t *)&t0_millis == ms) {
+        sei();
+        sleep_cpu();
+    }
+    sei();
 }
 
 uint16_t hal_uart_rx_overflow(void)
