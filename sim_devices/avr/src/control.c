@@ -173,10 +173,12 @@ static void cmd_get(sim_t *s, sbuf_t *b)
                  "\"last_reset_cycle\":%llu",
               (unsigned long long)s->resets, (unsigned long long)s->watchdog_resets,
               (unsigned long long)s->external_resets, (unsigned long long)s->last_reset_cycle);
+    double avr_s, wall_s, cpu_s;
+    sim_run_totals(s, &avr_s, &wall_s, &cpu_s);
     sb_printf(b, ",\"pacing\":{\"speed\":%g,\"rate\":%.4f,\"lag_ms\":%.3f,\"max_lag_ms\":%.3f,"
-                 "\"slips\":%llu}",
+                 "\"slips\":%llu,\"avr_s\":%.3f,\"wall_s\":%.3f,\"cpu_s\":%.3f}",
               s->speed, s->rate_measured, s->last_lag_ms, s->max_lag_ms,
-              (unsigned long long)s->slips);
+              (unsigned long long)s->slips, avr_s, wall_s, cpu_s);
     sb_printf(b, ",\"uart\":{\"host_connected\":%s,\"rx_bytes\":%llu,\"tx_bytes\":%llu,"
                  "\"rx_queued\":%u,\"rx_dropped_rx_disabled\":%llu,\"tx_dropped_no_host\":%llu,"
                  "\"tx_dropped_overflow\":%llu,\"rx_hw_overrun_risk\":%llu,\"frames_in\":%llu,"

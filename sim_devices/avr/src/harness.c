@@ -42,6 +42,20 @@ static uint64_t now_ns(void)
     return (uint64_t)ts.tv_sec * 1000000000ull + ts.tv_nsec;
 }
 
+static double cpu_now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec / 1e9;
+}
+
+void sim_run_totals(sim_t *s, double *avr_s, double *wall_s, double *cpu_s)
+{
+    *avr_s = (s->avr->cycle - s->ready_cycle) / (double)s->f_cpu;
+    *wall_s = (now_ns() - s->ready_wall_ns) / 1e9;
+    *cpu_s = cpu_now_s() - s->ready_cpu_s;
+}
+
 const char *sim_cpu_state(sim_t *s)
 {
     switch (s->avr->state) {
@@ -337,6 +351,9 @@ int main(int argc, char **argv)
             link, s->uart.slave_name);
     printf("ready %s\n", link);
     fflush(stdout);
+    s->ready_cycle = s->avr->cycle;
+    s->ready_wall_ns = now_ns();
+    s->ready_cpu_s = cpu_now_s();
 
     uint64_t slice = sim_us_to_cycles(s, SLICE_US);
     uint64_t base_wall = now_ns(), base_cycle = s->avr->cycle;

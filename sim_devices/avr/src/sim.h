@@ -184,6 +184,8 @@ typedef struct sim {
     double max_lag_ms, last_lag_ms;
     uint64_t slips;
     double rate_measured;   /* simulated seconds per wall second over the last second */
+    uint64_t ready_cycle, ready_wall_ns; /* at the ready line: the run's totals count from here */
+    double ready_cpu_s;
     int stop;
 } sim_t;
 
@@ -192,6 +194,8 @@ double sim_cycles_to_us(sim_t *s, uint64_t cycles);
 uint64_t sim_us_to_cycles(sim_t *s, double us);
 const char *sim_cpu_state(sim_t *s);
 void sim_request_external_reset(sim_t *s);
+/* since the ready line: AVR seconds, wall seconds and this process's CPU seconds */
+void sim_run_totals(sim_t *s, double *avr_s, double *wall_s, double *cpu_s);
 void drive_input(sim_t *s, char port, int bit, int level, int driven);
 void redrive_inputs(sim_t *s);
 
