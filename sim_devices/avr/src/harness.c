@@ -396,7 +396,10 @@ int main(int argc, char **argv)
             rate_cycle = s->avr->cycle;
         }
         if (runnable && ahead_ns <= 0) {
-            uart_bridge_check_host(s);
+            /* a connected host's hang-up wakes ppoll below (POLLHUP): only a port nobody has
+             * open needs looking at, so that output from this slice reaches a new host */
+            if (!s->uart.host_connected)
+                uart_bridge_check_host(s);
             uint64_t target = s->avr->cycle + slice;
             while (s->avr->cycle < target && !s->reset_seen &&
                    (s->avr->state == cpu_Running || s->avr->state == cpu_Sleeping))
@@ -405,8 +408,9 @@ int main(int argc, char **argv)
                 after_reset(s);
         }
 
-        /* I/O; while ahead, sleep in ppoll (woken by any I/O) */
-        uart_bridge_check_host(s);
+        /* I/O; while ahead, sleep in ppoll (woken by any I/O, a host's hang-up included) */
+        if (!s->uart.host_connected)
+            uart_bridge_check_host(s);
         struct pollfd fds[MAX_POLL];
         int n = 0;
         short ev;

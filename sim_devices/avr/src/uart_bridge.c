@@ -330,18 +330,23 @@ void uart_bridge_clear_stats(sim_t *s)
 }
 
 /* ---- host side ------------------------------------------------------------------------------ */
+static void host_gone(uart_bridge_t *u)
+{
+    u->tx_dropped_no_host += q_count(&u->to_host);
+    u->to_host.head = u->to_host.tail;
+    u->host_connected = 0;
+}
+
 void uart_bridge_check_host(sim_t *s)
 {
     uart_bridge_t *u = &s->uart;
     struct pollfd p = {u->master, POLLIN, 0};
     if (poll(&p, 1, 0) < 0)
         return;
-    int connected = !(p.revents & POLLHUP);
-    if (!connected && q_count(&u->to_host)) {
-        u->tx_dropped_no_host += q_count(&u->to_host);
-        u->to_host.head = u->to_host.tail;
-    }
-    u->host_connected = connected;
+    if (p.revents & POLLHUP)
+        host_gone(u);
+    else
+        u->host_connected = 1;
 }
 
 int uart_bridge_poll_fd(sim_t *s, short *events)
@@ -369,8 +374,13 @@ void uart_bridge_service(sim_t *s, short revents)
                 q_push(&u->to_avr, buf[i]);
             arm_injection(s);
         } else if (n < 0 && errno == EIO) {
-            u->host_connected = 0;
+            host_gone(u);
+            return;
         }
+    }
+    if (revents & (POLLHUP | POLLERR)) { /* the host closed the port (what was sent is read) */
+        host_gone(u);
+        return;
     }
     while ((revents & POLLOUT) && q_count(&u->to_host)) {
         uint32_t head = u->to_host.head % BRIDGE_QUEUE;
@@ -380,7 +390,7 @@ void uart_bridge_service(sim_t *s, short revents)
         ssize_t n = write(u->master, u->to_host.buf + head, chunk);
         if (n <= 0) {
             if (n < 0 && errno == EIO)
-                u->host_connected = 0;
+                host_gone(u);
             break;
         }
         u->to_host.head += n;
