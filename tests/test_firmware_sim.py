@@ -71,6 +71,31 @@ def test_handshake_and_schema_hash(board, mcu):
         b.close()
 
 
+# ---- what a simulated second costs ----------------------------------------------------------
+@pytest.mark.parametrize("board", ["nightstand", "bedsense"])
+def test_the_firmware_idles_between_passes_so_simavr_skips_the_idle_time(board, held):
+    """Unpaced (as fast as simavr goes), a host reading the reports: AVR seconds per CPU second
+    of the harness process.  A main loop that spins between passes costs simavr a CPU second
+    per AVR second or more (and a board paced to real time falls behind on a loaded machine);
+    one that sleeps until the next tick or byte, with no per-cycle polling left in simavr, is
+    skipped over."""
+    kind = M.BOARD_KIND_NIGHTSTAND if board == "nightstand" else M.BOARD_KIND_BEDSENSE
+    with Harness(board, _elf(board), speed=0) as h:
+        b = Board(h, kind)
+        try:
+            b.pump(0.3)
+            a = h.get()["pacing"]
+            n = len(b.messages)
+            b.pump(1.5)
+            z = h.get()["pacing"]
+        finally:
+            b.close()
+    assert len(b.messages) > n  # the board kept reporting to its host all along
+    avr_s, cpu_s = z["avr_s"] - a["avr_s"], z["cpu_s"] - a["cpu_s"]
+    held(f"firmware: {board} AVR seconds per CPU second, unpaced", avr_s / max(cpu_s, 1e-3),
+         ">=", 10, "AVR-s/CPU-s")  # fmt: skip
+
+
 # ---- nightstand commands and their pins -----------------------------------------------------
 def test_door_command_moves_the_door_servo(nightstand):
     b, h = nightstand, nightstand.h
