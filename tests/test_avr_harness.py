@@ -175,6 +175,31 @@ def test_mcu_from_the_compilers_device_note_without_a_section(probes):
         assert s["mcu"] == "atmega168" and s["mcu_source"] == "device note"
 
 
+def test_control_from_several_threads_gets_each_its_own_answer(nightstand):
+    # the emulated home asks from its sensor driver and from its control API's thread at once
+    h = nightstand.h
+    wrong: list[str] = []
+
+    def ask(cmd: str, keys: set[str]) -> None:
+        for _ in range(150):
+            try:
+                answer = h.control(cmd)
+            except (HarnessError, ValueError) as e:
+                wrong.append(repr(e))
+                return
+            if not keys <= set(answer) or (cmd != "get" and set(answer) != keys):
+                wrong.append(f"{cmd} answered {sorted(answer)}")
+
+    threads = [threading.Thread(target=ask, args=a)
+               for a in [("get", {"servos", "pacing"}), ("frame_timing", {"ok", "frame_timing"})]
+               * 2]  # fmt: skip
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(30)
+    assert not wrong, wrong[:3]
+
+
 def test_control_errors_are_answered_not_fatal(nightstand):
     h = nightstand.h
     with pytest.raises(HarnessError, match="unknown cmd"):

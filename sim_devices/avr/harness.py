@@ -23,6 +23,7 @@ import signal
 import socket
 import subprocess
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -128,6 +129,9 @@ class Harness:
         self.proc: subprocess.Popen | None = None
         self._sock: socket.socket | None = None
         self._rbuf = b""
+        # one request and its answer at a time on the socket: the emulated home asks from its
+        # sensor driver and from its control API's thread
+        self._lock = threading.Lock()
         self._stderr_path = None
 
     # ---- lifecycle ----------------------------------------------------------------------------
@@ -216,9 +220,17 @@ class Harness:
         """Sends one request ({"cmd": ...} or a command name plus fields) and returns the answer.
 
         Raises HarnessError when the harness answers ok=false, dies, or does not answer in time.
+        Safe to call from several threads.
         """
         if isinstance(request, str):
             request = {"cmd": request, **fields}
+        with self._lock:
+            answer = self._exchange(request, timeout)
+        if not answer.get("ok"):
+            raise HarnessError(f"{request['cmd']}: {answer.get('error')}")
+        return answer
+
+    def _exchange(self, request: dict, timeout: float) -> dict:
         if not self.running():
             raise HarnessError(f"the harness is not running\n{self.stderr_tail()}")
         if self._sock is None:
@@ -231,6 +243,9 @@ class Harness:
         while b"\n" not in self._rbuf:
             left = deadline - time.monotonic()
             if left <= 0:
+                # its answer may still come: a new connection keeps it from answering the next
+                self._sock.close()
+                self._sock = None
                 raise HarnessError(f"no answer to {request} within {timeout} s")
             self._sock.settimeout(left)
             try:
@@ -241,10 +256,7 @@ class Harness:
                 raise HarnessError(f"control socket closed\n{self.stderr_tail()}")
             self._rbuf += chunk
         line, self._rbuf = self._rbuf.split(b"\n", 1)
-        answer = json.loads(line)
-        if not answer.get("ok"):
-            raise HarnessError(f"{request['cmd']}: {answer.get('error')}")
-        return answer
+        return json.loads(line)
 
     def get(self) -> dict:
         return self.control({"cmd": "get"})
