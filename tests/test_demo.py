@@ -215,12 +215,20 @@ def test_demo_with_a_chair_pushed_into_the_way_replans(tmp_path: Path, held) -> 
 
 @pytest.mark.slow
 @pytest.mark.timeout(300)
-def test_demo_on_the_boards_real_firmware(tmp_path: Path) -> None:
-    """Both boards' firmware on simavr (make soak: two simulated ATmegas want most of a core
-    each, and they fall behind real time on a busy machine; the person's hand is held near the
-    IR sensor until the firmware has seen it for the scripted time, sim_devices/home.py)."""
+def test_demo_on_the_boards_real_firmware(tmp_path: Path, held) -> None:
+    """Both boards' firmware on simavr.  The person's actions on the nightstand are held until
+    the firmware has seen each for its scripted time (sim_devices/paced_actions.py), so a board
+    that falls behind real time slows the night down rather than failing it; both must keep
+    real time all the same (each firmware sleeps between passes and simavr skips the idle
+    cycles: a harness takes a few % of a core)."""
     images = ROOT / "firmware" / "build"
     if not any(images.rglob("*.elf")):
         pytest.fail("no firmware images: run `make -C firmware images` (the AVR toolchain)")
     summary, text = _run_demo(tmp_path, "--backend", "avr")
     _holds_the_papers_sequence(summary, text)
+    for board in ("nightstand", "bedsense"):  # over the whole run, from the harness's start
+        p = summary["board_pacing"][board]
+        held(f"avr demo: the {board} board's AVR seconds per wall second", p["avr_s"] / p["wall_s"],
+             ">=", 0.95)  # fmt: skip
+        held(f"avr demo: the {board} board's harness, share of a core",
+             100 * p["cpu_s"] / p["wall_s"], "<=", 20, "%")  # fmt: skip
