@@ -115,6 +115,7 @@ SPEC: dict[str, str] = {
     "1.0 s": "the sit-up onset's bar (median)",
     "1.5 s": "the sit-up onset's bar (p95), and the dispatch bar",
     "12 500 µs": "the time between two samples at 80 Hz",
+    "250 µs slice": "the simavr harness's pacing slice (SLICE_US, sim_devices/avr/src/harness.c)",
     "150 ms": "the fix delay a test injects",
     "10 ms": "the planning tests' bound on a query's CPU time",
     # geometry of the room, the robot and the tests' set-ups
@@ -144,8 +145,8 @@ SPEC: dict[str, str] = {
 # added to it; a figure the README starts to state is tagged instead.
 TESTED: dict[str, str] = {
     # the firmware's sizes (avr-size, printed by `make firmware`)
-    "74 B": "tests/test_firmware_build.py",
-    "12 B": "tests/test_firmware_build.py",
+    "78 B": "tests/test_firmware_build.py",
+    "8 B": "tests/test_firmware_build.py",
     # bed sensing on PMD and on the 48 h of generated nights
     "2–10 %": "tests/test_pose_accuracy.py",
     "1.2 s": "tests/test_pose_events.py; tests/test_room_gateway.py",
@@ -180,7 +181,6 @@ TESTED: dict[str, str] = {
     # faults, end to end
     "150–165 s": "tests/test_e2e_faults.py",
     "0.3–0.8 s": "tests/test_e2e_faults.py",
-    "5 %": "tests/test_demo.py (BACKEND=avr, make soak)",
     # the care home over MQTT
     "3.8 s": "tests/test_mqtt.py",
     "1.6 s": "tests/test_mqtt.py",
