@@ -119,6 +119,37 @@ def test_newer_path_supersedes_an_older_one():
     assert w.receiver.current_path_id == second
 
 
+def _outage(w: C.World, on: bool) -> None:
+    w.shim.drop = (lambda side, n: True) if on else (lambda side, n: False)
+
+
+def test_a_stop_still_in_flight_is_superseded_by_a_newer_path_commit():
+    """A STOP sent in an outage is retransmitted until acknowledged; once the link is back the
+    room decides to go on and commits a path: the STOP must not reach the robot after it (it
+    stopped the resumed trip in the end-to-end radio cut).  And the other way: a STOP cancels
+    a PATH_COMMIT in flight."""
+    w = C.World()
+    w.run(50)  # the session is up
+    _outage(w, True)
+    w.room.command("STOP", {"reason": M.ENUMS["StopReason"]["LINK_LOST"]}, w.now, w.now + 30.0)
+    w.run(30)
+    _outage(w, False)  # the link is back, and the room goes on
+    path = w.sender.send(C.path_points(5), w.now)
+    w.run(300)
+    assert any(e[:3] == ["room", "failed", "STOP"] for e in w.log), w.log  # cancelled
+    assert w.stops == 0, "the old STOP reached the robot after the path"
+    assert w.receiver.current_path_id == path
+    w = C.World()
+    w.run(50)
+    _outage(w, True)
+    w.sender.send(C.path_points(5), w.now)
+    w.run(30)
+    _outage(w, False)
+    w.room.command("STOP", {"reason": M.ENUMS["StopReason"]["HOST"]}, w.now)
+    w.run(300)
+    assert w.stops == 1 and w.receiver.current_path_id is None, w.log
+
+
 def test_endpoint_refuses_too_large_and_misused_messages():
     ep = RadioEndpoint(C.K_ROOM, 1, {2: C.K_ROBOT}, C.ROBOT64, np=66)
     with pytest.raises(MessageTooLargeError, match="above the radio's NP of 66"):

@@ -314,8 +314,11 @@ class RadioEndpoint:
 
         deadline_s: the `now` by which it must be acknowledged (default now +
         command_deadline_s); the receiver refuses it after that too, on its own clock.  STOP and
-        PATH_COMMIT are motion commands: never queued, a newer one supersedes an older one, and
-        a STOP also cancels a PATH_COMMIT still in flight.
+        PATH_COMMIT are motion commands: never queued, and the newest decision wins: a newer one
+        supersedes an older one, a STOP cancels a PATH_COMMIT still in flight, and a PATH_COMMIT
+        a STOP still in flight (sent in an outage, it would otherwise be retransmitted once the
+        link is back and stop the path decided after it; the receiver stops on the silence
+        itself).
         """
         msg_id, payload = self._payload(msg_name, fields, True)
         now_ms = int(now * 1000)
@@ -323,6 +326,11 @@ class RadioEndpoint:
         if msg_id == M.STOP:
             self.link.cancel(
                 M.PATH_COMMIT, "PATH_COMMIT to %s was cancelled by a STOP before it was "
+                "acknowledged" % self.peer,
+            )  # fmt: skip
+        elif msg_id == M.PATH_COMMIT:
+            self.link.cancel(
+                M.STOP, "STOP to %s was superseded by a newer PATH_COMMIT before it was "
                 "acknowledged" % self.peer,
             )  # fmt: skip
         deadline = None if deadline_s is None else int(deadline_s * 1000)
