@@ -10,9 +10,9 @@ test file must hold a figure of that name with the `held` fixture (tests/conftes
 
 Every other number with a unit of measurement (ms, µs, s, %, ×, B, KB, MB, m, m/s, cm, px, °) the
 README states must be a fact of the design, not a measurement (on SPEC below, each with why it
-is one), or a figure a test measures but does not yet hold by name (on TESTED, with the test:
-the list of what is left to do).  Any other is listed by `untagged()` (and `--check`): a figure
-nothing reproduces.  Hertz, hours, units written out and unitless ratios are not looked for.
+is one).  Any other is listed by `untagged()` (and `--check`): a figure nothing reproduces, to
+be produced by a bench section, held by a test, or written out of the README.  Hertz, hours,
+units written out and unitless ratios are not looked for.
 
 After `make bench`: `python -m bench.readme --write` rewrites the tagged figures and lists what
 a rewrite cannot mend (exit 1): a tag the file does not have, a held tag no test holds, an
@@ -60,6 +60,7 @@ SPEC: dict[str, str] = {
     "waits up to 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",
     "every 8 KB": "the MicroPython loop's GC_EVERY",
     "40 KB more": "the heap's shortfall: 296 KB needed, 256 KB asked",
+    "a 296 KB heap on": "the heap the demo and the tests give the gateway (--robot-heap 296K)",
     "about 2.4 s at most": "PEER_QUIET_S (2 s) plus a handshake's retries (host/radio/session.py)",
     # protocol and links
     "200 ms": "the board link's last retransmission delay (25, 50, 100, 200 ms)",
@@ -97,7 +98,8 @@ SPEC: dict[str, str] = {
     "600 s": "NIGHTSTAND_SOAK_S's default",
     "under 1 px rms": "what a good calibration's floor fit is",
     "to 1 px:": "the saved camera's reproduction check",
-    "5 %": "the configured focal length's tolerance; the drift a test injects",
+    "more than 5 % from": "the configured focal length's tolerance",
+    "5 % wheel-scale drift": "the drift a test injects",
     "4°": "the tilt above which the focal length is checked",
     "10°": "the emulated camera's tilt",
     "30°": "PMD's raised-head threshold (the data's own labels)",
@@ -138,54 +140,6 @@ SPEC: dict[str, str] = {
     "1.27 KB": "and its RAM",
 }
 
-# Figures a test measures (and prints) but does not yet hold by name with the `held` fixture,
-# and no bench section produces: as written, and the test that measures each.  Not facts: the
-# list of what is left to move to a `held` tag or a bench section.  Nothing may be
-# added to it; a figure the README starts to state is tagged instead.
-TESTED: dict[str, str] = {
-    # the firmware's sizes (avr-size, printed by `make firmware`)
-    "74 B": "tests/test_firmware_build.py",
-    "12 B": "tests/test_firmware_build.py",
-    # bed sensing on PMD and on the 48 h of generated nights
-    "2–10 %": "tests/test_pose_accuracy.py",
-    "1.2 s": "tests/test_pose_events.py; tests/test_room_gateway.py",
-    "2.66 s": "tests/test_pose_events.py",
-    "0.60 s": "tests/test_pose_events.py",
-    "0.90 s": "tests/test_pose_events.py",
-    # the robot's core and its MicroPython gateway
-    "282–285 KB": "tests/test_robot_mpy_gateway.py",
-    "296 KB": "tests/test_robot_mpy_gateway.py (its HEAP)",
-    "288 KB": "tests/test_robot_mpy_gateway.py",
-    "27–52 ms": "tests/test_robot_mpy_gateway.py",
-    "171 ms": "tests/test_robot_mpy_gateway.py",
-    "10–13 KB": "tests/test_robot_mpy_gateway.py",
-    "10 cm": "tests/test_robot_mpy_gateway.py",
-    "0.25 m/s": "tests/test_robot_mpy_gateway.py",
-    "0.7 s": "tests/test_robot_mpy_gateway.py",
-    "6 cm": "tests/mpy/check_robot_loop.py",
-    # the gateways as processes
-    "a new path 0.5 s later": "tests/test_room_gateway.py",
-    "0.44 m": "tests/test_room_gateway.py",
-    "(1 px in our runs)": "tests/test_web.py",
-    "within about 2 s of its start": "tests/test_mqtt.py",
-    "25 s": "tests/test_room_gateway.py",
-    "0.02 s": "tests/test_room_gateway.py",
-    "8 px": "tests/test_web.py",
-    "26 s": "tests/test_web.py",
-    "80 s": "tests/test_web.py",
-    "45–60 s": "tests/test_record.py; tests/test_foxglove.py",
-    "65 s": "tests/test_robot_gateway.py",
-    "0.17 m/s": "tests/test_robot_gateway.py",
-    "11 ms": "tests/test_robot_gateway.py",
-    # faults, end to end
-    "150–165 s": "tests/test_e2e_faults.py",
-    "0.3–0.8 s": "tests/test_e2e_faults.py",
-    "5 %": "tests/test_demo.py (BACKEND=avr, make soak)",
-    # the care home over MQTT
-    "3.8 s": "tests/test_mqtt.py",
-    "1.6 s": "tests/test_mqtt.py",
-}
-
 
 def _clean(text: str) -> str:
     """The text with code (fenced, inline) and comments blanked, line for line; a tag keeps its
@@ -216,7 +170,7 @@ def _spans(text: str, entries: dict[str, str]) -> list[tuple[int, int]]:
 
 
 def listed(text: str, entries: dict[str, str]) -> list[tuple[int, int, int, str]]:
-    """The stated figures an entry of SPEC or TESTED covers."""
+    """The stated figures an entry of SPEC covers."""
     spans = _spans(_clean(text), entries)
     return [f for f in stated(text) if any(a <= f[1] and f[2] <= b for a, b in spans)]
 
@@ -232,9 +186,8 @@ def idle(text: str, entries: dict[str, str]) -> list[str]:
 
 
 def untagged(text: str) -> list[str]:
-    """Every number with a unit that is neither tagged, held by a test, a fact on SPEC, nor
-    on TESTED (measured by a test, not yet held)."""
-    ok = set(listed(text, SPEC)) | set(listed(text, TESTED))
+    """Every number with a unit that is neither tagged, held by a test, nor a fact on SPEC."""
+    ok = set(listed(text, SPEC))
     return [f"README.md:{line}: {fig!r} is neither tagged to bench/results.json, held by a test, "
             "nor a design fact on bench/readme.py's SPEC"
             for line, a, b, fig in stated(text) if (line, a, b, fig) not in ok]  # fmt: skip

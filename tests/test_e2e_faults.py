@@ -278,6 +278,8 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     t_on = night.wait(lambda: night.speed() > 0.1, CUT_S + 10, "the trip resumed")
     assert t_on - t0 >= CUT_S - 0.1, "moving again while the radio was still cut"
     print(f"the trip resumed {t_on - t0 - CUT_S:.2f} s after the radio came back")
+    held("e2e radio cut: the trip on again after the radio returns", t_on - t0 - CUT_S, "<=",
+         1.2, "s")  # fmt: skip
 
     # The room gateway killed mid-drive: the robot hears nothing, and stops.
     night.drive_until(0.25, 20)

@@ -73,7 +73,7 @@ def mqtt_section(room: str, port: int, folder: Path, commands: bool, stuck_s: fl
             "reconnect_max_s = 2\nkeepalive_s = 10\n")  # fmt: skip
 
 
-def test_two_rooms_one_broker(tmp_path: Path) -> None:
+def test_two_rooms_one_broker(tmp_path: Path, held) -> None:
     from sim_devices.home import Home
 
     t0 = time.monotonic()
@@ -178,9 +178,9 @@ def test_two_rooms_one_broker(tmp_path: Path) -> None:
             carer.publish("nightstand/b/command/call", "PRESS")  # room B takes no commands
             (req,) = gw_a.events("request")
             assert req["who"] == "the care home (MQTT)" and req["what"] == "call"
-            print(
-                f"MQTT call -> path at robot A: {robot_a.paths_since(t_call)[0][0] - t_call:.2f} s"
-            )
+            called = robot_a.paths_since(t_call)[0][0] - t_call
+            print(f"MQTT call -> path at robot A: {called:.2f} s")
+            held("MQTT: the care home's call -> path at robot A", called, "<=", 5.0, "s")
 
             # -- robot A never moves (no robot gateway drives it): stuck, as an MQTT event
             def stuck_event() -> dict | None:
@@ -245,6 +245,9 @@ def test_two_rooms_one_broker(tmp_path: Path) -> None:
                                      for r in "ab"), 10, "the reconnects in status")  # fmt: skip
             assert status(tmp_path, "a")["mqtt"]["connected"] is True
             print(f"broker restarted -> both rooms republished: {t_again - t_back:.1f} s")
+            # reconnect_max_s = 2: the longest wait between two tries, and the publishing
+            held("MQTT: broker restarted -> both rooms republished", t_again - t_back, "<=", 2.5,
+                 "s")  # fmt: skip
 
             # -- a clean stop says offline; a killed gateway's last will says it too
             t_end = time.monotonic()

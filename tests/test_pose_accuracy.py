@@ -247,6 +247,26 @@ def test_pmd_features_separate_head_up_for_unseen_subjects():
     assert 0.6 <= ra["balanced_accuracy"] < r["balanced_accuracy"]
 
 
+def test_pmd_head_raised_moves_the_centre_of_pressure_footward(held):
+    """Each session (person and mat) from flat (F1, or F2 where F1 is missing: the tracker's
+    baseline) to the head of the bed at 60 deg (F7): the centre of pressure moves towards the
+    foot end in every one, by 2.2 % (S1 on air) to 10.3 % (S4 on sponge) of the mat's length."""
+    maps = PM.load_pmd(pmd_root(), ("F1", "F2", "F7"))
+    along: dict[tuple[str, str], dict[str, float]] = {}
+    for m in maps:
+        # the loads' centre along the bed, as a fraction of the mat's length (+ to the head)
+        v = float((PM.Y_SIGN * m.loads).sum() / (2 * m.loads.sum()))
+        along.setdefault((m.subject, m.mat), {})[m.code] = v
+    shift = {s: 100 * (d.get("F1", d.get("F2")) - d["F7"]) for s, d in along.items() if "F7" in d}
+    assert len(shift) == 16, sorted(shift)  # eight people, two mats
+    print("PMD head raised to 60 deg: footward CoP shift (% of the mat's length)",
+          {f"{p}-{mat}": round(x, 1) for (p, mat), x in sorted(shift.items())})  # fmt: skip
+    held("PMD head raised to 60 deg: CoP shift footward, smallest session", min(shift.values()),
+         ">=", 2.0, "%")  # fmt: skip
+    held("PMD head raised to 60 deg: CoP shift footward, largest session", max(shift.values()),
+         "<=", 10.5, "%")  # fmt: skip
+
+
 def test_pmd_s8_duplicates_s4():
     """S8's maps are byte-identical copies of S4's for most postures: LOSO over 8 subjects is
     really over 7 people, so the result is also checked with S4 and S8 held out together."""

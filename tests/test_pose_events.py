@@ -76,7 +76,7 @@ def test_one_sample_at_a_time_matches_blocks():
 
 @pytest.mark.slow
 @pytest.mark.timeout(1200)  # six 8 h nights
-def test_sat_up_sweep_of_nights():
+def test_sat_up_sweep_of_nights(held):
     """Nights 0-5 (48 h).  Measured: 48 of 48 seen, 4 false (at most 2 in a night: the
     classifier took a person still settling after a turn-over for one on the edge), 0.60 s
     median and 0.90 s p95 after the end of the movement."""
@@ -87,8 +87,12 @@ def test_sat_up_sweep_of_nights():
         assert s.missed == 0 and s.false_alarms <= 2, (seed, s)
         lat += list(s.latencies)
         false += s.false_alarms
-    assert false <= 6
-    assert np.median(lat) <= 1.0 and np.percentile(lat, 95) <= 2.0, lat
+    print(f"sat_up over 48 h: {len(lat)} seen, {false} false, latency from the end of the "
+          f"movement median {np.median(lat):.2f} s p95 {np.percentile(lat, 95):.2f} s")  # fmt: skip
+    held("48 h: sat_up seen", len(lat), "==", 48)
+    held("48 h: false sat_ups", false, "<=", 4)
+    held("48 h: sat_up latency median", float(np.median(lat)), "<=", 0.70, "s")
+    held("48 h: sat_up latency p95", float(np.percentile(lat, 95)), "<=", 1.05, "s")
 
 
 @pytest.mark.slow

@@ -29,20 +29,16 @@ def test_the_check_fails_on_a_figure_the_bench_does_not_have_or_states_otherwise
 
 def test_every_figure_with_a_unit_is_tagged_held_or_a_design_fact():
     """No number with a unit of measurement in the README that nothing reproduces: each is a
-    bench figure (tagged), a test's held figure (tagged), or on bench/readme.py's SPEC or
-    TESTED lists."""
+    bench figure (tagged), a test's held figure (tagged), or a design fact on bench/readme.py's
+    SPEC list."""
     text = readme.README.read_text()
     assert readme.untagged(text) == []
     assert readme.unheld(text) == []
 
 
-def test_the_lists_name_only_what_the_readme_states_and_tests_that_exist():
+def test_the_spec_list_names_only_what_the_readme_states():
     text = readme.README.read_text()
     assert readme.idle(text, readme.SPEC) == [], "on SPEC, covering no figure the README states"
-    assert readme.idle(text, readme.TESTED) == [], "on TESTED, covering no figure the README has"
-    for fig, where in readme.TESTED.items():
-        for f in where.split("; "):
-            assert (results.ROOT / f.split(" ")[0]).exists(), (fig, f)
 
 
 def test_the_figure_check_fails_on_a_figure_nothing_reproduces():

@@ -342,6 +342,8 @@ def test_sigterm_mid_drive_stops_the_base_at_once(rig, held):
         f"({stats['max_stall_name']})"
     )
     held("robot gateway: SIGTERM -> base told STOP", told, "<=", 0.2, "s")
+    # the status file's fsync, on a quiet run; the room loop's budget is 50 ms
+    held("robot gateway: the loop's worst stall", stats["max_stall_s"] * 1000, "<=", 30, "ms")
     assert rc == 0
     assert robot.events("base_stopped")
     assert robot.status()["stopped"] == "signal SIGTERM"

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -86,7 +87,7 @@ def rig(tmp_path):
         home.stop()
 
 
-def test_door_touch_a_path_by_truth_then_sigint_stops_the_base(rig):
+def test_door_touch_a_path_by_truth_then_sigint_stops_the_base(rig, held):
     home, robot, room = rig
     started = robot.events("started")[0]
     assert started["implementation"] == "micropython"
@@ -106,10 +107,13 @@ def test_door_touch_a_path_by_truth_then_sigint_stops_the_base(rig):
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 30, "arrival")
     x, y, _ = room.truth()
     err = math.hypot(x - GOAL[0], y - GOAL[1])
-    assert err < 0.10, f"arrived {err:.3f} m from the goal (truth)"
+    print(f"MicroPython gateway: arrived {err * 100:.1f} cm from the goal (truth)")
+    held("MicroPython gateway: arrival from the goal (truth)", err, "<", 0.03, "m")
     assert home.world.truth()["collisions"] == 0
     trips = [e for e in robot.events("trip") if e["reason"] == "arrived"]
-    assert trips and trips[-1]["path_id"] == pid and trips[-1]["avg_speed_mps"] > 0.25
+    assert trips and trips[-1]["path_id"] == pid
+    held("MicroPython gateway: a 2.1 m trip's average speed", trips[-1]["avg_speed_mps"], ">",
+         0.30, "m/s")  # fmt: skip
     # the status file is the CPython gateway's: `nightstand robot status` reads it
     room.run_until(lambda: robot.status()["sections"]["robot"]["follower"].startswith("arrived"), 3,
                    "status: arrived")  # fmt: skip
@@ -133,14 +137,18 @@ def test_door_touch_a_path_by_truth_then_sigint_stops_the_base(rig):
     stopped = robot.events("stopped")[-1]
     print(f"MicroPython gateway ({HEAP} heap): base told STOP {told * 1000:.0f} ms after SIGINT; "
           f"heap peak (live, after a collection) {stopped['heap_peak']} bytes; "
-          f"longest pass {stopped['max_pass_ms']} ms over {stopped['passes']} passes")  # fmt: skip
+          f"longest pass {stopped['max_pass_ms']} ms over {stopped['passes']} passes, "
+          f"{stopped['alloc_per_pass']} bytes allocated a pass")  # fmt: skip
     assert told <= 0.2
+    held("MicroPython gateway: the loop's longest pass", stopped["max_pass_ms"], "<=", 200, "ms")
+    held("MicroPython gateway: allocated per pass", stopped["alloc_per_pass"] / 1024, "<=", 14,
+         "KB")  # fmt: skip
     assert rc == 0 and robot.events("base_stopped")
     assert robot.status()["stopped"] == "signal SIGINT"
     assert 0 < stopped["heap_peak"] < HEAP_BYTES
 
 
-def test_radio_cut_stops_the_base_and_the_trip_resumes(rig):
+def test_radio_cut_stops_the_base_and_the_trip_resumes(rig, held):
     home, robot, room = rig
     pid = drive_until_moving(room, 0.25)
     room.sending = False
@@ -151,7 +159,8 @@ def test_radio_cut_stops_the_base_and_the_trip_resumes(rig):
     told = time.monotonic() - t0
     print(f"radio cut: the MicroPython gateway told the base STOP after {told * 1000:.0f} ms "
           "(radio_timeout_s 0.5 s)")  # fmt: skip
-    assert told < 0.5 + 0.2  # the timeout, then one pass of the loop and the serial line
+    # the timeout, then one pass of the loop and the serial line
+    held("MicroPython gateway: radio cut -> base told to stop", told, "<", 0.5 + 0.2, "s")
     time.sleep(1.0)
     room.sending = True
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 30, "arrival after")
@@ -185,7 +194,7 @@ def test_a_bad_config_is_one_line_and_exit_2(tmp_path):
 
 
 @pytest.mark.slow  # ~2 min: the sim, the room gateway and this one as three processes
-def test_the_full_mission_with_the_robot_gateway_under_micropython(tmp_path):
+def test_the_full_mission_with_the_robot_gateway_under_micropython(tmp_path, held):
     out = tmp_path / "demo"
     proc = subprocess.run(
         [sys.executable, "-m", "demo.run", "--robot", "micropython", "--robot-heap", HEAP,
@@ -203,4 +212,16 @@ def test_the_full_mission_with_the_robot_gateway_under_micropython(tmp_path):
     stopped = [e for e in events if e["event"] == "stopped"][-1]
     assert stopped["reason"] == "signal SIGINT" and 0 < stopped["heap_peak"] < HEAP_BYTES
     print(f"full mission under MicroPython ({HEAP} heap): heap peak {stopped['heap_peak']} "
-          f"bytes; dispatch to arrival {summary['dispatch_to_arrival_s']:.1f} s")  # fmt: skip
+          f"bytes; longest pass {stopped['max_pass_ms']} ms, {stopped['alloc_per_pass']} bytes "
+          f"a pass; dispatch to arrival {summary['dispatch_to_arrival_s']:.1f} s")  # fmt: skip
+    held("MicroPython mission: heap peak (live, after a collection)", stopped["heap_peak"] / 1024,
+         "<=", 290, "KB")  # fmt: skip
+    # A pass is CPU work, and the other jobs on a loaded machine take the CPU mid-pass: 27-52 ms
+    # on a quiet one, up to 171 ms under a load of 1.5 per core.
+    load = os.getloadavg()[0] / (os.cpu_count() or 1)
+    how, bound = ("quiet", 80) if load < 0.5 else ("loaded", 200)
+    print(f"load average {load:.2f} per core: a {how} machine")
+    held(f"MicroPython mission: the loop's longest pass ({how} machine)", stopped["max_pass_ms"],
+         "<=", bound, "ms")  # fmt: skip
+    held("MicroPython mission: allocated per pass", stopped["alloc_per_pass"] / 1024, "<=", 14,
+         "KB")  # fmt: skip

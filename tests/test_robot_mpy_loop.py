@@ -150,7 +150,7 @@ def _path_line(path, goal_th):
     return f"path {goal_th} " + " ".join(f"{x} {y}" for x, y in path)
 
 
-def test_micropython_loop_drives_the_base_to_the_goal_and_stops_on_quit(rig):
+def test_micropython_loop_drives_the_base_to_the_goal_and_stops_on_quit(rig, held):
     emu, child, room = rig()
     room.person = (5.0, 5.0)  # far away: the configured speed is allowed
     room.run(1.0)
@@ -163,7 +163,8 @@ def test_micropython_loop_drives_the_base_to_the_goal_and_stops_on_quit(rig):
         every=lambda now: speeds.append(emu.velocity()[0]),
     )
     truth = emu.true_pose()
-    assert math.dist((truth.x, truth.y), PATH[-1]) < 0.06
+    err = math.dist((truth.x, truth.y), PATH[-1])
+    held("MicroPython loop: arrival from the goal (truth)", err, "<", 0.06, "m")
     assert max(speeds) > 0.35  # away from the person it drove faster than the slow limit
     assert emu.collisions == 0
     assert child.quit() == 0

@@ -57,7 +57,7 @@ def seg_rect_distance(points: np.ndarray, cx: float, cy: float, w: float, h: flo
     return best
 
 
-def test_room_gateway_night(tmp_path: Path, capsys) -> None:
+def test_room_gateway_night(tmp_path: Path, capsys, held) -> None:
     from sim_devices.home import Home
 
     scen = tmp_path / "quiet.toml"
@@ -122,6 +122,8 @@ def test_room_gateway_night(tmp_path: Path, capsys) -> None:
             with capsys.disabled():
                 print("\n" + screen)
             print(f"\nsit-up posted -> path at the robot: {t_path - t_sit:.2f} s ({side} side)")
+            # the onset (1.2 s median on night 0, 1.7 s p95) and a plan sent at once
+            held("room gateway: sit-up posted -> path at the robot", t_path - t_sit, "<=", 2.5, "s")
 
             # -- a box pushed onto the path: a new path round it, soon
             along = np.cumsum(np.r_[0, np.hypot(*np.diff(pts, axis=0).T)])
@@ -140,6 +142,9 @@ def test_room_gateway_night(tmp_path: Path, capsys) -> None:
             assert replan and replan[0]["reason"] == "blocked"
             print(f"box on the path -> new path at the robot: {t_new - t_box:.2f} s, "
                   f"{clear:.2f} m clear of the box")  # fmt: skip
+            held("room gateway: box on the path -> new path at the robot", t_new - t_box, "<=",
+                 1.0, "s")  # fmt: skip
+            held("room gateway: the new path clear of the box", clear, ">=", 0.40, "m")
 
             # -- killed and started again: a new session, STOP first, the trip planned again
             gw.kill()
@@ -170,6 +175,7 @@ def test_room_gateway_night(tmp_path: Path, capsys) -> None:
             assert gw.proc.returncode == 0
             print(f"SIGTERM -> STOP at the robot {stops[0] - t_term:.2f} s later; exited "
                   f"{t_exit - t_term:.2f} s after the signal")  # fmt: skip
+            held("room gateway: SIGTERM -> STOP at the robot", stops[0] - t_term, "<=", 0.1, "s")
             status = json.loads((tmp_path / "room" / "state" / "status.json").read_text())
             assert status["stopped"] == "signal SIGTERM"
             assert status["sections"]["mission"]["state"] == "TO_BEDSIDE"

@@ -349,7 +349,7 @@ def path_pixels(shot: np.ndarray, rect: dict) -> int:
 
 
 @pytest.mark.timeout(240)
-def test_live_view_in_a_browser(tmp_path: Path) -> None:
+def test_live_view_in_a_browser(tmp_path: Path, held) -> None:
     from sim_devices.camera.render import Renderer
     from sim_devices.home import Home
 
@@ -472,7 +472,8 @@ def test_live_view_in_a_browser(tmp_path: Path) -> None:
             print(f"\nrobot marker at ({cx:.0f}, {cy:.0f}) px, the truth at ({want[0]:.0f}, "
                   f"{want[1]:.0f}): {miss:.1f} px apart ({area} px of marker); {green} px of "
                   "path")  # fmt: skip
-            assert area > 150 and miss < 8.0, (miss, area)
+            assert area > 150, area
+            held("live view: the robot's marker from the truth", miss, "<=", 3.0, "px")
             assert green > 200, green
 
             # -- the robot never gets anywhere: stuck, at the top of the page ---------------------
