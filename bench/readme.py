@@ -21,6 +21,7 @@ untagged figure.
 
 from __future__ import annotations
 
+import ast
 import re
 import sys
 from pathlib import Path
@@ -193,15 +194,29 @@ def untagged(text: str) -> list[str]:
             for line, a, b, fig in stated(text) if (line, a, b, fig) not in ok]  # fmt: skip
 
 
-HELD_CALL = re.compile(r'held\(\s*(?P<f>f?)"(?P<name>(?:[^"\\]|\\.)*)"')
-
-
 def held_names(source: str) -> list[re.Pattern]:
-    """The names a test file holds figures by: each `held("name", ...)`, and each
-    `held(f"... {x} ...", ...)` as a pattern (what the placeholder stands for is any text)."""
+    """The names a test file holds figures by: each call `held("name", ...)`, and each
+    `held(f"... {x} ...", ...)` as a pattern (what the placeholder stands for is any text).  The
+    calls are read from the parsed code: a hold in a comment or a string holds nothing."""
     out = []
-    for m in HELD_CALL.finditer(source):
-        parts = re.split(r"\{[^{}]*\}", m["name"]) if m["f"] else [m["name"]]
+    for node in ast.walk(ast.parse(source)):
+        if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                and node.func.id == "held" and node.args):  # fmt: skip
+            continue
+        name = node.args[0]
+        if isinstance(name, ast.Constant) and isinstance(name.value, str):
+            parts = [name.value]
+        elif isinstance(name, ast.JoinedStr):
+            parts, text = [], ""
+            for v in name.values:
+                if isinstance(v, ast.Constant):
+                    text += str(v.value)
+                else:  # a placeholder ends a literal part
+                    parts.append(text)
+                    text = ""
+            parts.append(text)
+        else:
+            continue  # a name held from a variable: no tag can name it
         out.append(re.compile(".+".join(re.escape(x) for x in parts) + r"\Z"))
     return out
 

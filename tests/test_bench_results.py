@@ -124,3 +124,18 @@ def test_a_held_tag_names_a_figure_a_test_holds_literally_or_through_an_f_string
            "error-->, 3 cm<!--held:tests/test_y.py::arrival (m)-->")  # fmt: skip
     got = readme.unheld(bad, tmp_path)
     assert len(got) == 3 and "does not exist" in got[2], got
+
+
+def test_a_hold_in_a_comment_or_a_string_holds_nothing(tmp_path):
+    t = tmp_path / "tests"
+    t.mkdir()
+    src = ('# held("commented out", e, "<", 0.1)\n'
+           'def test_it(held):\n    """held("in a docstring", e, "<", 0.1)"""\n'
+           '    print(\'held("in a string", e)\')\n    held("held", e, "<", 0.1)\n')  # fmt: skip
+    (t / "test_x.py").write_text(src)
+    tags = {n: f"1 cm<!--held:tests/test_x.py::{n}-->" for n in
+            ("commented out", "in a docstring", "in a string", "held")}  # fmt: skip
+    assert readme.unheld(tags["held"], tmp_path) == []
+    for n in ("commented out", "in a docstring", "in a string"):
+        (p,) = readme.unheld(tags[n], tmp_path)
+        assert f"holds no figure {n!r}" in p
