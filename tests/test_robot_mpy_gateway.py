@@ -31,8 +31,8 @@ from sim_devices.nightstand_board import hand_mv
 ROOT = Path(__file__).resolve().parent.parent
 # The heap the gateway runs in (micropython -X heapsize).  The target is 256K (an RP2350, or an
 # ESP32 without PSRAM); on this 64-bit unix port its code (the .mpy tree, with the config reader's
-# leftovers) stays at 251 KB and a mission peaks at about 284 KB live, runs in 296K and not in
-# 288K (README, Known gaps): 296K is what it is held to here.
+# leftovers) stays at 251 KB and a mission peaks at 280-285 KB live (held by the full mission's
+# test), and runs in 296K (README, Known gaps; 288K once ended in a MemoryError, not a test here).
 HEAP = "296K"
 HEAP_BYTES = 296 * 1024
 
