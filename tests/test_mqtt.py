@@ -180,7 +180,8 @@ def test_two_rooms_one_broker(tmp_path: Path, held) -> None:
             assert req["who"] == "the care home (MQTT)" and req["what"] == "call"
             called = robot_a.paths_since(t_call)[0][0] - t_call
             print(f"MQTT call -> path at robot A: {called:.2f} s")
-            held("MQTT: the care home's call -> path at robot A", called, "<=", 5.0, "s")
+            # a path kept ready: the call sends it (or plans one, if the ready path is not current)
+            held("MQTT: the care home's call -> path at robot A", called, "<=", 1.5, "s")
 
             # -- robot A never moves (no robot gateway drives it): stuck, as an MQTT event
             def stuck_event() -> dict | None:

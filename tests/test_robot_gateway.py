@@ -208,7 +208,7 @@ def test_drives_a_path_to_its_end_by_truth(rig, held):
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 25, "arrival")
     x, y, _ = room.truth()
     err = math.hypot(x - GOAL[0], y - GOAL[1])
-    held("robot gateway: arrival from the goal (truth)", err, "<", 0.10, "m")
+    held("robot gateway: arrival from the goal (truth)", err, "<", 0.04, "m")
     assert home.world.truth()["collisions"] == 0
     trips = [e for e in robot.events("trip") if e["reason"] == "arrived"]
     assert trips and trips[-1]["path_id"] == pid
@@ -216,7 +216,7 @@ def test_drives_a_path_to_its_end_by_truth(rig, held):
     print(f"trip of {trips[-1]['distance_m']} m in {trips[-1]['duration_s']} s: "
           f"average {avg} m/s (the demo's baseline: 0.17 m/s over 1.2 m); "
           f"arrival error {err * 100:.1f} cm")  # fmt: skip
-    held("robot gateway: a 2.1 m trip's average speed", avg, ">", 0.25, "m/s")
+    held("robot gateway: a 2.1 m trip's average speed", avg, ">", 0.32, "m/s")
     # ROBOT_POSE is stamped with the robot's monotonic clock, the one this process reads too
     lat = sorted(t - f["t_ms"] / 1000.0 for t, n, f in room.received if n == "ROBOT_POSE")
     print(
