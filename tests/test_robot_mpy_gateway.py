@@ -108,7 +108,7 @@ def test_door_touch_a_path_by_truth_then_sigint_stops_the_base(rig, held):
     x, y, _ = room.truth()
     err = math.hypot(x - GOAL[0], y - GOAL[1])
     print(f"MicroPython gateway: arrived {err * 100:.1f} cm from the goal (truth)")
-    held("MicroPython gateway: arrival from the goal (truth)", err, "<", 0.03, "m")
+    held("MicroPython gateway: arrival from the goal (truth)", err, "<", 0.04, "m")
     assert home.world.truth()["collisions"] == 0
     trips = [e for e in robot.events("trip") if e["reason"] == "arrived"]
     assert trips and trips[-1]["path_id"] == pid

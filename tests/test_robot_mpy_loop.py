@@ -164,7 +164,7 @@ def test_micropython_loop_drives_the_base_to_the_goal_and_stops_on_quit(rig, hel
     )
     truth = emu.true_pose()
     err = math.dist((truth.x, truth.y), PATH[-1])
-    held("MicroPython loop: arrival from the goal (truth)", err, "<", 0.06, "m")
+    held("MicroPython loop: arrival from the goal (truth)", err, "<", 0.03, "m")
     assert max(speeds) > 0.35  # away from the person it drove faster than the slow limit
     assert emu.collisions == 0
     assert child.quit() == 0
