@@ -312,9 +312,10 @@ def test_stop_command_stops_the_base(rig, held):
     at = int(h) * 3600 + int(m) * 60 + float(sec) - (wall0 % 86400)
     print(f"STOP: the gateway decided {at:.3f} s and the base was told to stop {told:.3f} s "
           "after the room sent the command")  # fmt: skip
-    # a STOP is the room's one way to halt the base at once: well inside a second, under load
-    held("robot gateway: STOP sent -> the gateway decides", at, "<=", 1.0, "s")
-    held("robot gateway: STOP sent -> base told to stop, STOPPED reported", told, "<=", 1.0, "s")
+    # a STOP is the room's one way to halt the base at once (README: 0.02-0.21 s to decide; told
+    # and STOPPED reported, which waits for a ROBOT_POSE every 0.2 s, 0.04-0.42 s), under load
+    held("robot gateway: STOP sent -> the gateway decides", at, "<=", 0.5, "s")
+    held("robot gateway: STOP sent -> base told to stop, STOPPED reported", told, "<=", 0.6, "s")
     room.run_until(lambda: true_speed(room) < 0.01, 3, "standstill")
     # no GO without a new path: the robot stays
     x0 = room.truth()
