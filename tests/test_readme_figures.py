@@ -62,6 +62,17 @@ def test_the_figure_check_fails_on_a_figure_nothing_reproduces():
     assert readme.untagged(text[:at] + "`sleep 12.3 s`\n" + text[at:]) == []
 
 
+def test_a_held_figure_without_its_tag_is_a_figure_nothing_reproduces():
+    """No list covers a figure a test measures: its tag does, and without the tag it is
+    flagged (every held tag, one at a time)."""
+    text = readme.README.read_text()
+    found = list(readme.HELD.finditer(text))
+    assert len(found) >= 40
+    for m in found:
+        (p,) = readme.untagged(text[: m.start()] + text[m.end() :])
+        assert f"README.md:{text.count(chr(10), 0, m.start()) + 1}:" in p, (m.group(0), p)
+
+
 def test_a_rewrite_from_another_run_leaves_the_readme_checkable():
     """What `python -m bench.readme` does after the next `make bench`: every figure different
     (larger, smaller, past 10 000, negative), every tag still found, and the check still clean."""
