@@ -128,9 +128,10 @@ def test_follows_an_l_shaped_path_to_the_goal(tmp_path, odo, held):
         pos_err, head_err, true = _errors(rig)
         print(f"\n{odo is DRIFT and 'drift' or 'no drift'}: final error {pos_err * 100:.1f} cm, "
               f"{math.degrees(head_err):.1f} deg, true {true}")  # fmt: skip
-        # The README's 0.6 cm (exact odometry) and 0.8 cm (5 % drift), with room for noise.
-        how = "5 % drift" if odo is DRIFT else "exact odometry"
-        held(f"L path ({how}): final error from the goal", pos_err, "<", 0.02, "m")
+        # The README's 0.5 cm (exact odometry) and 0.7-0.9 cm (5 % drift), with room for noise
+        # (three runs at a load of 9 on 2 cores: 0.47-0.50 cm and 0.74-0.87 cm).
+        how, bound = ("5 % drift", 0.015) if odo is DRIFT else ("exact odometry", 0.010)
+        held(f"L path ({how}): final error from the goal", pos_err, "<", bound, "m")
         assert head_err < math.radians(4)
         assert rig.emu.collisions == 0
         # Limits held: speeds and per-update changes of what was commanded.

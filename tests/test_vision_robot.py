@@ -47,14 +47,16 @@ def _report(name: str, r: dict[str, np.ndarray]) -> None:
 
 def _hold_readme_accuracy(r: dict[str, np.ndarray], held, when: str) -> None:
     """The README's figures (position median 0.12-0.15 cm, max 0.8 cm; heading median
-    0.35-0.41 deg, max 2.2 deg) with a margin for other seeds, not an order of magnitude."""
-    held(f"robot pose ({when}): position error median", np.median(r["pos"]), "<=", 0.005, "m")
-    held(f"robot pose ({when}): position error max", r["pos"].max(), "<=", 0.02, "m")
-    held(f"robot pose ({when}): heading error median", np.median(r["head"]), "<=", 1.0, "deg")
+    0.35-0.41 deg, max 2.2 deg) with a margin for other seeds, not an order of magnitude: nine
+    other sweeps (seeds 101-103 of each) gave medians of 0.11-0.16 cm and 0.32-0.42 deg, maxima
+    of 0.36-0.79 cm and 1.2-2.2 deg."""
+    held(f"robot pose ({when}): position error median", np.median(r["pos"]), "<=", 0.003, "m")
+    held(f"robot pose ({when}): position error max", r["pos"].max(), "<=", 0.015, "m")
+    held(f"robot pose ({when}): heading error median", np.median(r["head"]), "<=", 0.8, "deg")
     held(f"robot pose ({when}): heading error max", r["head"].max(), "<=", 3.0, "deg")
 
 
-def test_pose_by_day_with_lighting_drift_within_5cm_and_5deg(held):
+def test_pose_by_day_with_lighting_drift_is_right(held):
     r = _sweep(DAY_FRAMES, seed=11, night=False, light=(0.0, 0.0))
     _report("day", r)
     assert r["seen"] == 1.0
