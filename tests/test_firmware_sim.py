@@ -222,6 +222,14 @@ def test_corrupt_frame_dropped_and_duplicate_not_reexecuted(nightstand):
     stats = [M.decode(M.STATS, f.payload) for f in raw.frames(0.5) if f.msg_id == M.STATS]
     assert stats and stats[-1]["rx_dropped"] >= 1 and stats[-1]["rx_duplicates"] >= 1
     assert h.get()["uart"]["frames_in"] > n0
+    # The check can fail: the same toggle under a new seq is executed, and seen to be (a second
+    # DOOR_STATE, the door back), as a re-executed duplicate would have been above.
+    raw.send(encode_frame(Frame(202, M.DOOR_CMD, M.encode("DOOR_CMD", {"action": 2}), True)))
+    frames = raw.frames(0.5)
+    assert len(_acks(frames, 202)) == 1
+    assert len([f for f in frames if f.msg_id == M.DOOR_STATE]) == 1
+    back = h.wait_until(lambda s: abs(s["servo_us"][0] - after) > 100, timeout=2)["servo_us"][0]
+    assert abs(back - before) < 100  # open -> closed again
     raw.close()
 
 
