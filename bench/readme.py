@@ -119,7 +119,8 @@ SPEC: dict[str, str] = {
     "1.5 s": "the sit-up onset's bar (p95), and the dispatch bar",
     "12 500 µs": "the time between two samples at 80 Hz",
     "150 ms": "the fix delay a test injects",
-    "10 ms": "the planning tests' bound on a query's CPU time",
+    "10 ms": "the build goal for a new map's first query",
+    "to 2.5 ms": "the planning tests' bound on a map's median query CPU time (QUERY_CPU_MS)",
     # geometry of the room, the robot and the tests' set-ups
     "0.3 m": "the chair scenario's trigger; the keep-out margin; the bed's unlearnt band",
     "1 m": "the slow zone around the person",

@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from test_planning_support import MAPS, MOVINGAI, path_is_valid, spread
+from test_planning_support import MAPS, MOVINGAI, QUERY_CPU_MS, path_is_valid, spread
 
 from host.planning import movingai
 from host.planning.planner import GridPlanner
@@ -48,23 +48,23 @@ def check_map(name: str, n: int | None) -> dict[str, float]:
 
 
 @pytest.mark.parametrize("name", MAPS)
-def test_sample_of_every_map(name: str) -> None:
+def test_sample_of_every_map(name: str, held) -> None:
     stats = check_map(name, SAMPLE)
-    # The README's figures (all 9 650 problems): median 0.98, p95 1.02; a sample of 200 per
-    # map keeps close to them.
+    # The README's figures (all 2 414 problems of the five maps): median 0.98-0.99, p95 1.02; a
+    # sample of 100 per map keeps close to them (0.982-0.992 and 1.014-1.020 measured).
     assert stats["median_ratio"] <= 1.00, stats
     assert stats["p95_ratio"] <= 1.05, stats
-    # Measured 1.8-2.8 ms of CPU on a 2-core machine at load 20: the bench has the wall time.
-    assert stats["median_cpu_ms"] <= 10.0, stats
+    # CPU time: the bench has the wall time.
+    held(f"{name}: median query CPU time", stats["median_cpu_ms"], "<=", QUERY_CPU_MS, "ms")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", MAPS)
-def test_every_problem_of_every_map(name: str) -> None:
+def test_every_problem_of_every_map(name: str, held) -> None:
     stats = check_map(name, None)
     assert stats["median_ratio"] <= 1.00, stats
     assert stats["p95_ratio"] <= 1.04, stats
-    assert stats["median_cpu_ms"] <= 10.0, stats  # measured 1.8-2.8 ms; the bench: wall
+    held(f"{name}: median query CPU time", stats["median_cpu_ms"], "<=", QUERY_CPU_MS, "ms")
 
 
 def test_robot_radius_closes_one_cell_doors() -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_planning_support import MOVINGAI, path_is_valid, spread
+from test_planning_support import MOVINGAI, QUERY_CPU_MS, path_is_valid, spread
 
 from host.planning import movingai, roomgen
 from host.planning.planner import GridPlanner
@@ -124,12 +124,13 @@ def check(map_path: Path, scen_path: Path, n: int | None) -> dict[str, float]:
 
 
 @pytest.mark.parametrize("room", SIZES)
-def test_every_room_size_is_solved_with_short_valid_paths(maps, room: int) -> None:
+def test_every_room_size_is_solved_with_short_valid_paths(maps, room: int, held) -> None:
     stats = check(*maps[room], None)
     median, p95 = BOUNDS[room]
     assert stats["median_ratio"] <= median + 0.02, stats  # 30 problems: a little more spread
     assert stats["p95_ratio"] <= p95 + 0.05, stats
-    assert stats["median_cpu_ms"] <= 10.0, stats  # measured 1.8-2.8 ms; the bench: wall
+    held(f"{room}-room map: median query CPU time", stats["median_cpu_ms"], "<=", QUERY_CPU_MS,
+         "ms")  # fmt: skip
 
 
 def test_the_bench_cli_runs_on_generated_files(maps) -> None:
@@ -147,7 +148,7 @@ def test_the_bench_cli_runs_on_generated_files(maps) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("room", SIZES)
-def test_many_problems_of_every_room_size(tmp_path: Path, room: int) -> None:
+def test_many_problems_of_every_room_size(tmp_path: Path, room: int, held) -> None:
     chars = roomgen.room_map(room, seed=100 + room)
     problems = roomgen.scenario(roomgen.free_of(chars), 300, seed=room)
     roomgen.write_map(tmp_path / "m.map", chars)
@@ -156,4 +157,5 @@ def test_many_problems_of_every_room_size(tmp_path: Path, room: int) -> None:
     median, p95 = BOUNDS[room]
     assert stats["median_ratio"] <= median, stats
     assert stats["p95_ratio"] <= p95, stats
-    assert stats["median_cpu_ms"] <= 10.0, stats  # measured 1.8-2.8 ms; the bench: wall
+    held(f"{room}-room map: median query CPU time", stats["median_cpu_ms"], "<=", QUERY_CPU_MS,
+         "ms")  # fmt: skip

@@ -9,6 +9,10 @@ import numpy as np
 # Outside data lives in the repository (tests/data/README.md says where it comes from).
 MOVINGAI = str(Path(__file__).resolve().parent / "data" / "movingai")
 MAPS = [f"8room_00{i}" for i in range(5)]
+# A map's median query CPU time: the README's medians (0.33-0.74 ms, `make bench`) with room for
+# a loaded machine's contention for caches and cores (0.39-0.98 ms at a load of 10-12 on 2
+# cores), not the order of magnitude the old 10 ms left.
+QUERY_CPU_MS = 2.5
 
 
 def touched_cells(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
