@@ -62,12 +62,13 @@ def test_calibration_recovers_focal_length_and_camera_height_within_a_few_percen
         assert abs(cam.tilt_deg - truth.tilt_deg) < 0.5
 
 
-def test_top_plane_homography_matches_the_true_one_over_the_room():
+def test_top_plane_homography_matches_the_true_one_over_the_room(held):
     pts, z = _room_points(TOP_HEIGHT)
     seen_px = renderer().to_px(pts, z)
     err = np.hypot(*(_calibration().to_floor(seen_px, z) - pts).T)
     print(f"\ntop plane ({z} m) through the calibrated camera: error max {err.max() * 100:.2f} cm")
-    assert err.max() < 0.005  # the README's 0.2 cm, with room for another camera draw
+    # the README's 0.2 cm (`make bench`), with room for another camera draw
+    held("the top's plane through the calibrated camera: error max", err.max(), "<", 0.005, "m")
 
 
 def test_configured_intrinsics_override_the_estimate_and_round_trip(tmp_path):
