@@ -155,7 +155,17 @@ def _run_demo(tmp_path: Path, *args: str) -> tuple[dict, str]:
     return summary, text
 
 
-def _holds_the_papers_sequence(summary: dict, text: str) -> None:
+# How far from its goal the robot stops (truth), at the bedside and back home: the README's
+# 1.3 cm and 3.2 cm (`make bench`, a paper run), and 1.7-3.0 cm and 2.9-3.3 cm in four runs of
+# the paper and chair demos at a load of 9-14 on 2 cores, with room for a busier machine.
+ARRIVED_M = 0.06
+# The same on simavr, which falls behind real time on a busy machine: 1.1-10.3 cm over seven
+# runs on this machine (one beyond this bound), not held any closer than the 10 cm it was.
+ARRIVED_AVR_M = 0.10
+
+
+def _holds_the_papers_sequence(summary: dict, text: str, held, run: str,
+                               arrived_m: float = ARRIVED_M) -> None:  # fmt: skip
     assert summary["success"], text[-4000:]
     seq = summary["mission_sequence"]
     # In this order (a held trip may stop and resume between them), and home at the end.
@@ -166,7 +176,10 @@ def _holds_the_papers_sequence(summary: dict, text: str) -> None:
     assert seq[-1] == "AT_BASE", seq
     assert summary["collisions"] == 0
     assert summary["min_clearance_m"] > 0.0
-    assert summary["arrival_error_m"] < 0.10 and summary["return_error_m"] < 0.10
+    held(f"{run}: arrival at the bedside from the goal (truth)", summary["arrival_error_m"], "<",
+         arrived_m, "m")  # fmt: skip
+    held(f"{run}: arrival home from the goal (truth)", summary["return_error_m"], "<", arrived_m,
+         "m")  # fmt: skip
     assert 0 < summary["sat_up_onset_to_dispatch_s"] < 5.0
     assert summary["sat_up_onset_to_dispatch_s"] <= summary["sat_up_onset_to_driving_s"] < 6.0
     assert 0 < summary["dispatch_to_arrival_s"] < 30.0
@@ -182,7 +195,7 @@ def _holds_the_papers_sequence(summary: dict, text: str) -> None:
 @pytest.mark.timeout(300)
 def test_demo_runs_the_papers_sequence(tmp_path: Path, held) -> None:
     summary, text = _run_demo(tmp_path)
-    _holds_the_papers_sequence(summary, text)
+    _holds_the_papers_sequence(summary, text, held, "paper run")
     # Dispatched on the onset with the path kept ready while the person lay: nothing planned
     # then, and the base moving soon after the bed's event (generous bounds: a loaded machine;
     # tests/test_e2e_runs.py holds the median of five runs to 1.5 s).
@@ -204,7 +217,7 @@ def test_demo_with_a_chair_pushed_into_the_way_replans(tmp_path: Path, held) -> 
     planned round; the robot's body never inside its margin on the way (the paths keep the
     tracking allowance beyond it for the corners the follower cuts)."""
     summary, text = _run_demo(tmp_path, "--scenario", "chair")
-    _holds_the_papers_sequence(summary, text)
+    _holds_the_papers_sequence(summary, text, held, "chair run")
     held("chair run: closest to anything (m)", summary["min_clearance_m"], ">=", MARGIN_M, "m")
     assert summary["replans"] >= 1, text[-4000:]
     pushed = [e for e in summary["events"] if e["event"] == "obstacle"]
@@ -215,7 +228,7 @@ def test_demo_with_a_chair_pushed_into_the_way_replans(tmp_path: Path, held) -> 
 
 @pytest.mark.slow
 @pytest.mark.timeout(300)
-def test_demo_on_the_boards_real_firmware(tmp_path: Path) -> None:
+def test_demo_on_the_boards_real_firmware(tmp_path: Path, held) -> None:
     """Both boards' firmware on simavr (make soak: two simulated ATmegas want most of a core
     each, and they fall behind real time on a busy machine; the person's hand is held near the
     IR sensor until the firmware has seen it for the scripted time, sim_devices/home.py)."""
@@ -223,4 +236,4 @@ def test_demo_on_the_boards_real_firmware(tmp_path: Path) -> None:
     if not any(images.rglob("*.elf")):
         pytest.fail("no firmware images: run `make -C firmware images` (the AVR toolchain)")
     summary, text = _run_demo(tmp_path, "--backend", "avr")
-    _holds_the_papers_sequence(summary, text)
+    _holds_the_papers_sequence(summary, text, held, "simavr run", ARRIVED_AVR_M)
