@@ -156,8 +156,8 @@ def _run_demo(tmp_path: Path, *args: str) -> tuple[dict, str]:
 
 
 # How far from its goal the robot stops (truth), at the bedside and back home: the README's
-# 1.3 cm and 3.2 cm (`make bench`, a paper run), and 1.7-3.0 cm and 2.9-3.3 cm in four runs of
-# the paper and chair demos at a load of 9-14 on 2 cores, with room for a busier machine.
+# 1.3 cm and 3.2 cm (`make bench`, a paper run), and 1.1-3.5 cm and 2.9-3.6 cm in six runs of
+# the paper and chair demos at a load of 7-14 on 2 cores, with room for a busier machine.
 ARRIVED_M = 0.06
 # The same on simavr, which falls behind real time on a busy machine: 1.1-10.3 cm over seven
 # runs on this machine (one beyond this bound), not held any closer than the 10 cm it was.
