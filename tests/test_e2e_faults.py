@@ -32,8 +32,8 @@ SIGTERM_STOP_S = 0.2
 WATCHDOG_S = 2.0  # P2OS's own
 SLACK_S = 0.25  # ... plus a control step and the truth's polling, on a loaded 2-core machine
 DECEL = 0.6  # [base] stop_decel_mps2: standstill follows v / DECEL after the stop
-# A trip's end from its goal (truth): the README's 1-8 cm with room for a busier machine (two
-# rough nights at a load of 7-10 on 2 cores: 3.3-4.4 cm), not the 15 cm that counts as arrived.
+# A trip's end from its goal (truth): the README's 1-8 cm with room for a busier machine (three
+# rough nights at a load of 7-10 on 2 cores: 1.6-4.4 cm), not the 15 cm that counts as arrived.
 ARRIVED_M = 0.12
 TRIP_S = 60.0  # one trip, generously (about 16 s at the speeds used)
 REPLAY_MAX = 120  # frames put back on the air per direction (a sniffer's few seconds)
