@@ -288,9 +288,9 @@ def test_command_frame_cycles_and_servo_jitter_while_uart_busy(nightstand, recor
          "cycles")  # fmt: skip
     # ACK: median 23 000 (TRAY_SELECT) - 29 000 (PING); worst with a periodic report ahead of it
     held("firmware: frame -> its ACK, median", median, "<=", 29000 * 1.15, "cycles")
-    # (29 200-29 500 with none ahead, 55 005 with one: seven runs)
+    # (29 200-33 100 with none ahead, 55 005 with one: 14 runs)
     held("firmware: frame -> its ACK, worst", worst, "<=", 55000 * 1.2, "cycles")
-    # the worst of the four servos 1.0-1.25 us over seven runs (the timer's resolution: 1/16 us)
+    # the worst of the four servos: 0.94-1.375 us over 14 runs, 1.0 in most (resolution 1/16 us)
     held("firmware: servo jitter while the UART is busy", jitter, "<=", 1.25 * 1.6, "us")
 
 
