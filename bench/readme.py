@@ -10,9 +10,9 @@ test file must hold a figure of that name with the `held` fixture (tests/conftes
 
 Every other number with a unit of measurement (ms, µs, s, %, ×, B, KB, MB, m, m/s, cm, px, °) the
 README states must be a fact of the design, not a measurement (on SPEC below, each with why it
-is one), or a figure a test measures but does not yet hold by name (on TESTED, with the test:
-the list of what is left to do).  Any other is listed by `untagged()` (and `--check`): a figure
-nothing reproduces.  Hertz, hours, units written out and unitless ratios are not looked for.
+is one).  Any other is listed by `untagged()` (and `--check`): a figure nothing reproduces, to
+be produced by a bench section, held by a test, or written out of the README.  Hertz, hours,
+units written out and unitless ratios are not looked for.
 
 After `make bench`: `python -m bench.readme --write` rewrites the tagged figures and lists what
 a rewrite cannot mend (exit 1): a tag the file does not have, a held tag no test holds, an
@@ -21,6 +21,7 @@ untagged figure.
 
 from __future__ import annotations
 
+import ast
 import re
 import sys
 from pathlib import Path
@@ -60,6 +61,7 @@ SPEC: dict[str, str] = {
     "the other one within 0.6 s": "how long the onset's side stays open (host/pose/tracker.py)",
     "every 8 KB": "the MicroPython loop's GC_EVERY",
     "24 KB more": "the heap's shortfall: 280 KB needed, 256 KB asked",
+    "a 280 KB heap on": "the heap the demo and the tests give the gateway (--robot-heap 280K)",
     "about 2.4 s at most": "PEER_QUIET_S (2 s) plus a handshake's retries (host/radio/session.py)",
     # protocol and links
     "200 ms": "the board link's last retransmission delay (25, 50, 100, 200 ms)",
@@ -97,7 +99,8 @@ SPEC: dict[str, str] = {
     "600 s": "NIGHTSTAND_SOAK_S's default",
     "under 1 px rms": "what a good calibration's floor fit is",
     "to 1 px:": "the saved camera's reproduction check",
-    "5 %": "the configured focal length's tolerance; the drift a test injects",
+    "more than 5 % from": "the configured focal length's tolerance",
+    "5 % wheel-scale drift": "the drift a test injects",
     "4°": "the tilt above which the focal length is checked",
     "10°": "the emulated camera's tilt",
     "30°": "PMD's raised-head threshold (the data's own labels)",
@@ -115,9 +118,9 @@ SPEC: dict[str, str] = {
     "1.0 s": "the sit-up onset's bar (median)",
     "1.5 s": "the sit-up onset's bar (p95), and the dispatch bar",
     "12 500 µs": "the time between two samples at 80 Hz",
-    "250 µs slice": "the simavr harness's pacing slice (SLICE_US, sim_devices/avr/src/harness.c)",
     "150 ms": "the fix delay a test injects",
-    "10 ms": "the planning tests' bound on a query's CPU time",
+    "10 ms": "the build goal for a new map's first query",
+    "to 2.5 ms": "the planning tests' bound on a map's median query CPU time (QUERY_CPU_MS)",
     # geometry of the room, the robot and the tests' set-ups
     "0.3 m": "the chair scenario's trigger; the keep-out margin; the bed's unlearnt band",
     "1 m": "the slow zone around the person",
@@ -137,53 +140,6 @@ SPEC: dict[str, str] = {
     "256 B": "a budget",
     "15.2 KB": "StandardFirmataPlus's flash (its build)",
     "1.27 KB": "and its RAM",
-}
-
-# Figures a test measures (and prints) but does not yet hold by name with the `held` fixture,
-# and no bench section produces: as written, and the test that measures each.  Not facts: the
-# list of what is left to move to a `held` tag or a bench section.  Nothing may be
-# added to it; a figure the README starts to state is tagged instead.
-TESTED: dict[str, str] = {
-    # the firmware's sizes (avr-size, printed by `make firmware`)
-    "78 B": "tests/test_firmware_build.py",
-    "8 B": "tests/test_firmware_build.py",
-    # bed sensing on PMD and on the 48 h of generated nights
-    "2–10 %": "tests/test_pose_accuracy.py",
-    "1.2 s": "tests/test_pose_events.py; tests/test_room_gateway.py",
-    "2.66 s": "tests/test_pose_events.py",
-    "0.60 s": "tests/test_pose_events.py",
-    "0.90 s": "tests/test_pose_events.py",
-    # the robot's core and its MicroPython gateway
-    "267–270 KB": "tests/test_robot_mpy_gateway.py",
-    "280 KB": "tests/test_robot_mpy_gateway.py (its HEAP)",
-    "276 KB": "tests/test_robot_mpy_gateway.py",
-    "27–52 ms": "tests/test_robot_mpy_gateway.py",
-    "171 ms": "tests/test_robot_mpy_gateway.py",
-    "10–13 KB": "tests/test_robot_mpy_gateway.py",
-    "10 cm": "tests/test_robot_mpy_gateway.py",
-    "0.25 m/s": "tests/test_robot_mpy_gateway.py",
-    "0.7 s": "tests/test_robot_mpy_gateway.py",
-    "6 cm": "tests/mpy/check_robot_loop.py",
-    # the gateways as processes
-    "a new path 0.5 s later": "tests/test_room_gateway.py",
-    "0.44 m": "tests/test_room_gateway.py",
-    "(1 px in our runs)": "tests/test_web.py",
-    "within about 2 s of its start": "tests/test_mqtt.py",
-    "25 s": "tests/test_room_gateway.py",
-    "0.02 s": "tests/test_room_gateway.py",
-    "8 px": "tests/test_web.py",
-    "26 s": "tests/test_web.py",
-    "80 s": "tests/test_web.py",
-    "45–60 s": "tests/test_record.py; tests/test_foxglove.py",
-    "65 s": "tests/test_robot_gateway.py",
-    "0.17 m/s": "tests/test_robot_gateway.py",
-    "11 ms": "tests/test_robot_gateway.py",
-    # faults, end to end
-    "150–165 s": "tests/test_e2e_faults.py",
-    "0.3–0.8 s": "tests/test_e2e_faults.py",
-    # the care home over MQTT
-    "3.8 s": "tests/test_mqtt.py",
-    "1.6 s": "tests/test_mqtt.py",
 }
 
 
@@ -216,7 +172,7 @@ def _spans(text: str, entries: dict[str, str]) -> list[tuple[int, int]]:
 
 
 def listed(text: str, entries: dict[str, str]) -> list[tuple[int, int, int, str]]:
-    """The stated figures an entry of SPEC or TESTED covers."""
+    """The stated figures an entry of SPEC covers."""
     spans = _spans(_clean(text), entries)
     return [f for f in stated(text) if any(a <= f[1] and f[2] <= b for a, b in spans)]
 
@@ -232,23 +188,36 @@ def idle(text: str, entries: dict[str, str]) -> list[str]:
 
 
 def untagged(text: str) -> list[str]:
-    """Every number with a unit that is neither tagged, held by a test, a fact on SPEC, nor
-    on TESTED (measured by a test, not yet held)."""
-    ok = set(listed(text, SPEC)) | set(listed(text, TESTED))
+    """Every number with a unit that is neither tagged, held by a test, nor a fact on SPEC."""
+    ok = set(listed(text, SPEC))
     return [f"README.md:{line}: {fig!r} is neither tagged to bench/results.json, held by a test, "
             "nor a design fact on bench/readme.py's SPEC"
             for line, a, b, fig in stated(text) if (line, a, b, fig) not in ok]  # fmt: skip
 
 
-HELD_CALL = re.compile(r'held\(\s*(?P<f>f?)"(?P<name>(?:[^"\\]|\\.)*)"')
-
-
 def held_names(source: str) -> list[re.Pattern]:
-    """The names a test file holds figures by: each `held("name", ...)`, and each
-    `held(f"... {x} ...", ...)` as a pattern (what the placeholder stands for is any text)."""
+    """The names a test file holds figures by: each call `held("name", ...)`, and each
+    `held(f"... {x} ...", ...)` as a pattern (what the placeholder stands for is any text).  The
+    calls are read from the parsed code: a hold in a comment or a string holds nothing."""
     out = []
-    for m in HELD_CALL.finditer(source):
-        parts = re.split(r"\{[^{}]*\}", m["name"]) if m["f"] else [m["name"]]
+    for node in ast.walk(ast.parse(source)):
+        if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                and node.func.id == "held" and node.args):  # fmt: skip
+            continue
+        name = node.args[0]
+        if isinstance(name, ast.Constant) and isinstance(name.value, str):
+            parts = [name.value]
+        elif isinstance(name, ast.JoinedStr):
+            parts, text = [], ""
+            for v in name.values:
+                if isinstance(v, ast.Constant):
+                    text += str(v.value)
+                else:  # a placeholder ends a literal part
+                    parts.append(text)
+                    text = ""
+            parts.append(text)
+        else:
+            continue  # a name held from a variable: no tag can name it
         out.append(re.compile(".+".join(re.escape(x) for x in parts) + r"\Z"))
     return out
 

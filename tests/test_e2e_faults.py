@@ -32,7 +32,9 @@ SIGTERM_STOP_S = 0.2
 WATCHDOG_S = 2.0  # P2OS's own
 SLACK_S = 0.25  # ... plus a control step and the truth's polling, on a loaded 2-core machine
 DECEL = 0.6  # [base] stop_decel_mps2: standstill follows v / DECEL after the stop
-ARRIVED_M = 0.15
+# A trip's end from its goal (truth): the README's 1-8 cm with room for a busier machine (three
+# rough nights at a load of 7-10 on 2 cores: 1.6-4.4 cm), not the 15 cm that counts as arrived.
+ARRIVED_M = 0.12
 TRIP_S = 60.0  # one trip, generously (about 16 s at the speeds used)
 REPLAY_MAX = 120  # frames put back on the air per direction (a sniffer's few seconds)
 FORGED = 4
@@ -278,6 +280,8 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     t_on = night.wait(lambda: night.speed() > 0.1, CUT_S + 10, "the trip resumed")
     assert t_on - t0 >= CUT_S - 0.1, "moving again while the radio was still cut"
     print(f"the trip resumed {t_on - t0 - CUT_S:.2f} s after the radio came back")
+    held("e2e radio cut: the trip on again after the radio returns", t_on - t0 - CUT_S, "<=",
+         1.2, "s")  # fmt: skip
 
     # The room gateway killed mid-drive: the robot hears nothing, and stops.
     night.drive_until(0.25, 20)

@@ -29,20 +29,16 @@ def test_the_check_fails_on_a_figure_the_bench_does_not_have_or_states_otherwise
 
 def test_every_figure_with_a_unit_is_tagged_held_or_a_design_fact():
     """No number with a unit of measurement in the README that nothing reproduces: each is a
-    bench figure (tagged), a test's held figure (tagged), or on bench/readme.py's SPEC or
-    TESTED lists."""
+    bench figure (tagged), a test's held figure (tagged), or a design fact on bench/readme.py's
+    SPEC list."""
     text = readme.README.read_text()
     assert readme.untagged(text) == []
     assert readme.unheld(text) == []
 
 
-def test_the_lists_name_only_what_the_readme_states_and_tests_that_exist():
+def test_the_spec_list_names_only_what_the_readme_states():
     text = readme.README.read_text()
     assert readme.idle(text, readme.SPEC) == [], "on SPEC, covering no figure the README states"
-    assert readme.idle(text, readme.TESTED) == [], "on TESTED, covering no figure the README has"
-    for fig, where in readme.TESTED.items():
-        for f in where.split("; "):
-            assert (results.ROOT / f.split(" ")[0]).exists(), (fig, f)
 
 
 def test_the_figure_check_fails_on_a_figure_nothing_reproduces():
@@ -64,6 +60,17 @@ def test_the_figure_check_fails_on_a_figure_nothing_reproduces():
     assert "holds no figure 'no such figure'" in p
     # a figure in code (a config example, a command line) is not a statement
     assert readme.untagged(text[:at] + "`sleep 12.3 s`\n" + text[at:]) == []
+
+
+def test_a_held_figure_without_its_tag_is_a_figure_nothing_reproduces():
+    """No list covers a figure a test measures: its tag does, and without the tag it is
+    flagged (every held tag, one at a time)."""
+    text = readme.README.read_text()
+    found = list(readme.HELD.finditer(text))
+    assert len(found) >= 40
+    for m in found:
+        (p,) = readme.untagged(text[: m.start()] + text[m.end() :])
+        assert f"README.md:{text.count(chr(10), 0, m.start()) + 1}:" in p, (m.group(0), p)
 
 
 def test_a_rewrite_from_another_run_leaves_the_readme_checkable():

@@ -208,7 +208,7 @@ def test_drives_a_path_to_its_end_by_truth(rig, held):
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 25, "arrival")
     x, y, _ = room.truth()
     err = math.hypot(x - GOAL[0], y - GOAL[1])
-    held("robot gateway: arrival from the goal (truth)", err, "<", 0.10, "m")
+    held("robot gateway: arrival from the goal (truth)", err, "<", 0.04, "m")
     assert home.world.truth()["collisions"] == 0
     trips = [e for e in robot.events("trip") if e["reason"] == "arrived"]
     assert trips and trips[-1]["path_id"] == pid
@@ -216,7 +216,7 @@ def test_drives_a_path_to_its_end_by_truth(rig, held):
     print(f"trip of {trips[-1]['distance_m']} m in {trips[-1]['duration_s']} s: "
           f"average {avg} m/s (the demo's baseline: 0.17 m/s over 1.2 m); "
           f"arrival error {err * 100:.1f} cm")  # fmt: skip
-    held("robot gateway: a 2.1 m trip's average speed", avg, ">", 0.25, "m/s")
+    held("robot gateway: a 2.1 m trip's average speed", avg, ">", 0.32, "m/s")
     # ROBOT_POSE is stamped with the robot's monotonic clock, the one this process reads too
     lat = sorted(t - f["t_ms"] / 1000.0 for t, n, f in room.received if n == "ROBOT_POSE")
     print(
@@ -312,9 +312,10 @@ def test_stop_command_stops_the_base(rig, held):
     at = int(h) * 3600 + int(m) * 60 + float(sec) - (wall0 % 86400)
     print(f"STOP: the gateway decided {at:.3f} s and the base was told to stop {told:.3f} s "
           "after the room sent the command")  # fmt: skip
-    # a STOP is the room's one way to halt the base at once: well inside a second, under load
-    held("robot gateway: STOP sent -> the gateway decides", at, "<=", 1.0, "s")
-    held("robot gateway: STOP sent -> base told to stop, STOPPED reported", told, "<=", 1.0, "s")
+    # a STOP is the room's one way to halt the base at once (README: 0.02-0.21 s to decide; told
+    # and STOPPED reported, which waits for a ROBOT_POSE every 0.2 s, 0.04-0.42 s), under load
+    held("robot gateway: STOP sent -> the gateway decides", at, "<=", 0.5, "s")
+    held("robot gateway: STOP sent -> base told to stop, STOPPED reported", told, "<=", 0.6, "s")
     room.run_until(lambda: true_speed(room) < 0.01, 3, "standstill")
     # no GO without a new path: the robot stays
     x0 = room.truth()
@@ -342,6 +343,8 @@ def test_sigterm_mid_drive_stops_the_base_at_once(rig, held):
         f"({stats['max_stall_name']})"
     )
     held("robot gateway: SIGTERM -> base told STOP", told, "<=", 0.2, "s")
+    # the status file's fsync, on a quiet run; the room loop's budget is 50 ms
+    held("robot gateway: the loop's worst stall", stats["max_stall_s"] * 1000, "<=", 30, "ms")
     assert rc == 0
     assert robot.events("base_stopped")
     assert robot.status()["stopped"] == "signal SIGTERM"
