@@ -51,7 +51,6 @@ CODE = re.compile(r"```.*?```|`[^`\n]*`|<!--.*?-->", re.S)
 # value that is also a measurement somewhere is given with the words around it ("every 0.5 s"):
 # an entry covers a figure where the README has the entry's words around it.
 SPEC: dict[str, str] = {
-    "0.6 s, for a clear sideways lean": "the tracker's side_wait_s default (host/pose/tracker.py)",
     "3 cm by default": "[planning] tracking_allowance_m's default (host/gateway/settings.py)",
     "the 3 cm tracking allowance": "[planning] tracking_allowance_m's default",
     "the 3° that counts as moving": "demo/run.py's turn threshold for the base moving",
