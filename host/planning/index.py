@@ -60,7 +60,10 @@ class QueryIndex:
     def __init__(self, rm: Roadmap) -> None:
         t0 = time.perf_counter()
         self.rm = rm
-        self.sight = Sight(rm.free)
+        # The grid passes (free regions, line-of-sight tables): started by build_roadmap on the
+        # worker when the planner asked for them (`grid_side`), else done here.
+        pending, rm.side = rm.side, None
+        n_reg, reg, self.sight = pending.result() if pending is not None else grid_side(rm.free)
         w = rm.width
         self.w = w
         size = rm.free.size
@@ -76,10 +79,6 @@ class QueryIndex:
         self._stamp = 0
         self._work: dict[str, np.ndarray] = {}
 
-        # Free regions (4-connected: a diagonal step needs both cells beside it free).
-        n_reg, reg = cv2.connectedComponents(
-            rm.free.view(np.uint8), connectivity=4, ltype=cv2.CV_32S
-        )
         self.region = reg.ravel()
         node_cell = rm.node_cell.tolist()
         cell_node = dict(rm.cell_node)
@@ -541,6 +540,15 @@ class QueryIndex:
         cum = np.cumsum(seg)
         cum -= np.repeat(cum[bounds[:-1]], np.diff(bounds))
         return _Flat(poly, bounds), _Flat(keep - starts[edge_of], bounds), _Flat(cum, bounds)
+
+
+def grid_side(free: np.ndarray) -> tuple[int, np.ndarray, Sight]:
+    """What a query index needs from the robot's free grid (padded, bool or uint8) alone: its
+    free regions (4-connected: a diagonal step needs both cells beside it free) and the
+    line-of-sight tables."""
+    free_u8 = free.view(np.uint8)
+    n_reg, reg = cv2.connectedComponents(free_u8, connectivity=4, ltype=cv2.CV_32S)
+    return n_reg, reg, Sight(free_u8)
 
 
 class _Flat:

@@ -240,6 +240,192 @@ def dijkstra(indptr, indices, data, source, targets, tgt_cost, limit, node_xy, g
             heap_f[i], heap_v[i] = nf, u
 
 
+# -- a new map's grid passes ---------------------------------------------------------------------
+
+_FAR = 1 << 28  # "no blocked cell in this column": farther than any grid
+
+
+@njit(cache=True, nogil=True)
+def edt_columns(free, near_row):  # pragma: no cover - compiled
+    """First pass of the exact Euclidean distance transform: for every cell, the row of the
+    nearest blocked cell in its own column (+-_FAR when the column has none).  Two scans in
+    raster order (down, then up), so every access is contiguous."""
+    h, w = free.shape
+    last = np.full(w, -_FAR, dtype=np.int32)
+    for y in range(h):
+        for x in range(w):
+            if free[y, x] == 0:
+                last[x] = y
+            near_row[y, x] = last[x]
+    last[:] = _FAR
+    for y in range(h - 1, -1, -1):
+        for x in range(w):
+            if free[y, x] == 0:
+                last[x] = y
+            if last[x] - y < y - near_row[y, x]:
+                near_row[y, x] = last[x]
+
+
+@njit(cache=True, nogil=True)
+def edt_rows(near_row, required, clearance, feat, cfree, y0, y1):  # pragma: no cover - compiled
+    """Second pass, rows y0..y1-1: the lower envelope of the columns' parabolas along each row
+    (Felzenszwalb and Huttenlocher), which gives every cell its nearest blocked cell exactly.
+
+    Out: clearance = max(distance - 0.5, 0) (cells from the obstacle's edge, float32), feat =
+    the nearest blocked cell (flat index; a blocked cell is its own), and cfree = 1 where
+    clearance >= required (the robot fits), else 0.  Rows are independent, so two threads can
+    share a grid."""
+    h, w = near_row.shape
+    vx = np.empty(w, dtype=np.int64)  # the envelope's parabolas: their columns...
+    vf = np.empty(w, dtype=np.float64)  # ...their squared distance at column 0 plus x^2
+    z = np.empty(w + 1, dtype=np.float64)  # where each parabola starts to be the lowest
+    for y in range(y0, y1):
+        k = -1
+        for x in range(w):
+            dy = y - near_row[y, x]
+            if dy > h or dy < -h:
+                continue  # no blocked cell in this column
+            f = float(dy * dy + x * x)
+            s = -np.inf
+            while k >= 0:
+                s = (f - vf[k]) / (2.0 * (x - vx[k]))
+                if s > z[k]:
+                    break
+                k -= 1
+                s = -np.inf
+            k += 1
+            vx[k] = x
+            vf[k] = f
+            z[k] = s
+        if k < 0:  # nothing blocked anywhere (a padded grid always has its border)
+            for x in range(w):
+                clearance[y, x] = np.float32(np.inf)
+                feat[y, x] = -1
+                cfree[y, x] = 1
+            continue
+        z[k + 1] = np.inf
+        j = 0
+        for x in range(w):
+            while z[j + 1] < x:
+                j += 1
+            c = vx[j]
+            d = np.sqrt(np.float32(vf[j] - 2.0 * x * c + x * x)) - np.float32(0.5)
+            d = max(d, np.float32(0.0))
+            clearance[y, x] = d
+            feat[y, x] = near_row[y, c] * w + c
+            cfree[y, x] = 1 if d >= required else 0
+
+
+@njit(cache=True, nogil=True)
+def pixel_features(labels, zeros):  # pragma: no cover - compiled
+    """In place: cv2's pixel labels (label k: the k-th blocked cell in raster order, from 1)
+    to the flat index of that cell."""
+    lb = labels.ravel()
+    for c in range(lb.size):
+        lb[c] = zeros[lb[c] - 1]
+
+
+@njit(cache=True, nogil=True)
+def voronoi_cells(  # pragma: no cover - compiled
+    free, comp, clearance, feat, far_ratio, far_slack, mark, out
+):
+    """`voronoi.voronoi_mask`'s cells in one raster pass; returns how many went to out.
+
+    A cell's nearest obstacle component is comp at its nearest blocked cell (feat), or its own
+    for a blocked cell.  A free cell is marked when a 4-neighbour's component differs (for a
+    pair with a blocked first cell, the second cell), else when it is a same-component ridge:
+    a local maximum of the clearance across its row or column (strict on the left/upper side)
+    whose nearest blocked cell and a same-component neighbour's are far apart, or a one-cell
+    passage.  Marks reach a cell only from itself and from the cells before it (left, above),
+    so by the time the pass is at a cell its mark is final: out gets the cells in raster
+    order."""
+    h, w = free.shape
+    fl, cl, ft, cp, mk = free.ravel(), clearance.ravel(), feat.ravel(), comp.ravel(), mark.ravel()
+    mk[:] = 0
+    # Each cell's nearest component, one row ahead: rows[y % 3] (the ridge test reads the row
+    # above as well).
+    rows = np.empty((3, w), dtype=np.int32)
+    for x in range(w):
+        rows[0, x] = cp[x] if fl[x] == 0 else cp[ft[x]]
+    n = 0
+    for y in range(h):
+        here = rows[y % 3]
+        if y + 1 < h:
+            below = rows[(y + 1) % 3]
+            base = (y + 1) * w
+            for x in range(w):
+                b = base + x
+                below[x] = cp[b] if fl[b] == 0 else cp[ft[b]]
+        for x in range(w):
+            c = y * w + x
+            kc = here[x]
+            if x + 1 < w and here[x + 1] != kc:
+                if fl[c]:
+                    mk[c] = 1
+                elif fl[c + 1]:
+                    mk[c + 1] = 1
+            if y + 1 < h and below[x] != kc:
+                if fl[c]:
+                    mk[c] = 1
+                elif fl[c + w]:
+                    mk[c + w] = 1
+            if fl[c] == 0:
+                continue
+            if mk[c]:
+                out[n] = c
+                n += 1
+                continue
+            dc = cl[c]
+            ridge = (0 < x < w - 1 and dc > cl[c - 1] and dc >= cl[c + 1]) or (
+                0 < y < h - 1 and dc > cl[c - w] and dc >= cl[c + w]
+            )
+            if not ridge:
+                continue
+            # A one-cell-wide passage is its own medial axis (its walls' nearest points are
+            # too close for the test below).
+            hit = (fl[c - 1] == 0 and fl[c + 1] == 0) or (fl[c - w] == 0 and fl[c + w] == 0)
+            if not hit:
+                zc = ft[c]
+                zx, zy = zc % w, zc // w
+                above = rows[(y + 2) % 3]
+                for nb, kb in ((c + 1, here[x + 1]), (c - 1, here[x - 1]), (c + w, below[x]),
+                               (c - w, above[x])):  # fmt: skip
+                    if kb != kc:
+                        continue  # across components is the boundaries' job
+                    zn = ft[nb]
+                    reach = far_ratio * (max(dc, cl[nb]) + 0.5) + far_slack
+                    ex, ey = zx - zn % w, zy - zn // w
+                    if ex * ex + ey * ey > reach * reach:
+                        hit = True
+                        break
+            if hit:
+                mk[c] = 1
+                out[n] = c
+                n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def sight_table(free, table):  # pragma: no cover - compiled
+    """`Sight`'s prefix sums of blocked cells in one pass: per row (h rows of w + 1, first) and
+    per column (w columns of h + 1, after them), each starting at 0."""
+    h, w = free.shape
+    n_rows = h * (w + 1)
+    col = np.zeros(w, dtype=np.int32)  # running column sums, written out strided
+    for x in range(w):
+        table[n_rows + x * (h + 1)] = 0
+    for y in range(h):
+        r = y * (w + 1)
+        acc = 0
+        table[r] = 0
+        for x in range(w):
+            b = 1 if free[y, x] == 0 else 0
+            acc += b
+            table[r + x + 1] = acc
+            col[x] += b
+            table[n_rows + x * (h + 1) + y + 1] = col[x]
+
+
 def warm_up() -> None:
     """Load (or compile, on a cold cache) every kernel, with the types the planner passes: a
     few seconds once, not in a query."""

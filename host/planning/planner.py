@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import patch, shortcut
-from .index import QueryIndex, StaleIndex
+from .index import QueryIndex, StaleIndex, grid_side
 from .roadmap import Roadmap, build_roadmap
 from .sight import polyline_length
 
@@ -55,7 +55,8 @@ class GridPlanner:
     def _build(self, free: np.ndarray) -> None:
         t0 = time.perf_counter()
         self._input = free
-        self.roadmap: Roadmap = build_roadmap(free, self.required)
+        # The index's grid passes run on the worker while the roadmap's graph is built.
+        self.roadmap: Roadmap = build_roadmap(free, self.required, side=grid_side)
         self.index = QueryIndex(self.roadmap)
         self.build_ms = (time.perf_counter() - t0) * 1e3
         self.shape = free.shape

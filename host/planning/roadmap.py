@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from typing import Any
 
-import cv2
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, depth_first_order
@@ -46,6 +48,8 @@ class Roadmap:
     edge_v_cell: np.ndarray  # (E,) the node cell the chain arrives at
     cell_node: dict[int, int]  # every node-cluster cell -> its node
     build_ms: float
+    # The caller's own grid passes (`build_roadmap`'s `side`), under way on the worker.
+    side: Future[Any] | None = field(default=None, repr=False)
 
     @property
     def width(self) -> int:
@@ -58,28 +62,25 @@ class Roadmap:
         return np.stack([cells % w - 0.5, cells // w - 0.5], axis=-1).astype(float)
 
 
-def build_roadmap(free: np.ndarray, required: float = 0.0) -> Roadmap:
+def build_roadmap(
+    free: np.ndarray, required: float = 0.0, side: Callable[[np.ndarray], Any] | None = None
+) -> Roadmap:
     """Roadmap of a bool grid (True = free) for a robot needing `required` cells of clearance.
 
     With `required` = 0 the robot is a point and any free cell will do.  Otherwise obstacles are
     grown first, so two obstacles closer than the robot's width become one component and the
     Voronoi edge between them (a gap the robot can't pass) disappears by itself.
+
+    `side`, if given, is what the caller will compute next from the robot's free cells (a
+    padded uint8 grid): on a large grid it starts on the worker thread as soon as those are
+    known, while the diagram and the graph are built here, and its future is `rm.side`.
     """
     t0 = time.perf_counter()
-    padded = voronoi.pad(free)
-    if required > 0:
-        dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-        clearance = np.maximum(dist - 0.5, 0.0)
-        cfree = (clearance >= required).astype(np.uint8)
-        skeleton, _ = voronoi.voronoi_mask(cfree)
-    else:
-        cfree = padded
-        skeleton, dist = voronoi.voronoi_mask(cfree)
-        # in place, one pass: dist is ours and only the clearance is kept
-        clearance = cv2.threshold(
-            cv2.subtract(dist, 0.5, dst=dist), 0.0, 0.0, cv2.THRESH_TOZERO, dst=dist
-        )[1]
-    rm = _graph(skeleton, cfree.view(bool), clearance, required)
+    t = voronoi.Transform(voronoi.pad(free), required)
+    pending = voronoi.submit(side, t.free) if side is not None else None
+    skeleton, cells = voronoi.voronoi_cells(t)
+    rm = _graph(skeleton, t.free.view(bool), t.clearance, required, cells)
+    rm.side = pending
     rm.build_ms = (time.perf_counter() - t0) * 1e3
     return rm
 
@@ -108,15 +109,6 @@ def _repair_corners(skel: np.ndarray, free: np.ndarray, idx: np.ndarray, w: int)
 # neighbour table is a unit step for k < 4 and a diagonal one otherwise.
 _STEPS = ((0, 1), (1, 0), (0, -1), (-1, 0), (1, 1), (1, -1), (-1, -1), (-1, 1))
 _STEP_LEN = np.array([1.0] * 4 + [SQRT2] * 4)
-
-
-def _cells(skel: np.ndarray) -> np.ndarray:
-    """Flat indices of the Voronoi cells, ascending (findNonZero: raster order, and faster)."""
-    pts = cv2.findNonZero(skel.view(np.uint8))
-    if pts is None:
-        return np.zeros(0, dtype=np.int64)
-    pts = pts.reshape(-1, 2).astype(np.int64)
-    return pts[:, 1] * skel.shape[1] + pts[:, 0]
 
 
 def _neighbours(skel: np.ndarray, free: np.ndarray, idx: np.ndarray, w: int) -> np.ndarray:
@@ -196,9 +188,11 @@ def _walk(nbr: np.ndarray, valid: np.ndarray, is_node: np.ndarray, nb_node: np.n
     return walk, pred[walk] >= n, g
 
 
-def _graph(skel: np.ndarray, free: np.ndarray, clearance: np.ndarray, required: float) -> Roadmap:
+def _graph(
+    skel: np.ndarray, free: np.ndarray, clearance: np.ndarray, required: float, cells: np.ndarray
+) -> Roadmap:
     h, w = skel.shape
-    idx = _repair_corners(skel, free, _cells(skel), w)
+    idx = _repair_corners(skel, free, cells, w)
     n = idx.size
     if n == 0:  # a single obstacle component: no diagram, the query index adds pocket nodes
         return _empty(skel, free, clearance, required)

@@ -22,21 +22,14 @@ from .kernels import EPS  # widen every interval a little: rounding errs on the 
 
 class Sight:
     def __init__(self, free_padded: np.ndarray) -> None:
-        blocked = (
-            free_padded.view(np.uint8) ^ 1
-            if free_padded.dtype == bool
-            else ((free_padded == 0).view(np.uint8))
-        )
-        self.shape = blocked.shape  # (H + 2, W + 2)
+        self.shape = free_padded.shape  # (H + 2, W + 2)
         h, w = self.shape
-        # Both prefix-sum tables in one array (rows, then columns), written in place: int32
-        # accumulation straight into the table, no temporaries (bool cumsums are slow).
+        # Both prefix-sum tables in one array (rows, then columns), one compiled pass.
         n_rows = h * (w + 1)
-        self._table = np.zeros(n_rows + w * (h + 1), dtype=np.int32)
-        rows = self._table[:n_rows].reshape(h, w + 1)
-        np.cumsum(blocked, axis=1, dtype=np.int32, out=rows[:, 1:])
-        cols = self._table[n_rows:].reshape(w, h + 1)
-        np.cumsum(np.ascontiguousarray(blocked.T), axis=1, dtype=np.int32, out=cols[:, 1:])
+        self._table = np.empty(n_rows + w * (h + 1), dtype=np.int32)
+        grid = np.ascontiguousarray(free_padded)
+        grid = grid.view(np.uint8) if grid.dtype == bool else grid.astype(np.uint8, copy=False)
+        kernels.sight_table(grid, self._table)
         self._limit = np.array([w - 1, h - 1])  # last cell index along the run
         # What the compiled checks (kernels.py) take: the table (refreshed in place), where
         # the column table starts, and each table's row stride.

@@ -1,21 +1,32 @@
 """Cells of the generalised Voronoi diagram (GVD) of the free space, from one distance transform.
 
-`cv2.distanceTransformWithLabels` gives every free cell its nearest obstacle cell, and so its
-nearest obstacle *component* (8-connected, the same notion of "touching" as a wall the robot can't
-squeeze through).  The GVD is where the components meet.  Comparing components and not pixels is
-what keeps it a roadmap: with pixel labels every boundary pixel would grow its own Voronoi edge.
+A distance transform with its nearest blocked cells gives every free cell its nearest obstacle
+*component* (8-connected, the same notion of "touching" as a wall the robot can't squeeze
+through).  The GVD is where the components meet.  Comparing components and not pixels is what
+keeps it a roadmap: with pixel labels every boundary pixel would grow its own Voronoi edge.
+
+For a point robot the transform is cv2's labelled one.  For a robot that needs clearance r it is
+one exact Euclidean transform of the map itself (kernels.py, two compiled passes): the cells the
+robot fits in are those of clearance >= r, the obstacles it sees are the blocked cells grown by
+r, and a free cell's nearest grown obstacle is the one that holds its nearest blocked cell (the
+disc of radius r round that cell is grown obstacle, all of one piece).  So one transform, not
+one to grow the obstacles and a labelled one of the grown map.
 
 This replaces iterative thinning of the whole free space (Murali et al.'s chamfer skeleton, or
-`skimage.morphology.skeletonize`): one linear-time transform and a few array comparisons.
+`skimage.morphology.skeletonize`): one linear-time transform and one compiled pass over the grid.
 """
 
 from __future__ import annotations
 
 import threading
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any
 
 import cv2
 import numpy as np
+
+from . import kernels
 
 
 def pad(free: np.ndarray) -> np.ndarray:
@@ -30,7 +41,7 @@ FAR_RATIO = 1.5
 FAR_SLACK = 1.0
 
 
-# Grids smaller than this do the obstacle side inline: a thread hand-off costs ~0.1 ms.
+# Grids smaller than this are done on one thread: a thread hand-off costs ~0.1 ms.
 PARALLEL_MIN = 100_000
 _POOL: ThreadPoolExecutor | None = None
 
@@ -40,6 +51,14 @@ def _pool() -> ThreadPoolExecutor:
     if _POOL is None:
         _POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="voronoi")
     return _POOL
+
+
+def submit(fn: Callable[..., Any], *args: Any) -> Future[Any] | None:
+    """fn(*args) on the worker thread when the grid (args[0]) is large enough to gain from it,
+    else None: the caller runs it itself when it needs the result."""
+    if args[0].size < PARALLEL_MIN:
+        return None
+    return _pool().submit(fn, *args)
 
 
 _LOCAL = threading.local()
@@ -58,99 +77,102 @@ def scratch(name: str, shape: tuple[int, ...], dtype) -> np.ndarray:
     return a
 
 
-def _obstacle_side(free_u8: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Blocked cells (0/1), their flat indices, and the pixel label -> obstacle component table.
+def _components(blocked: np.ndarray, comp: np.ndarray) -> np.ndarray:
+    """8-connected components of the blocked cells (nonzero) into comp (int32; 0: free)."""
+    cv2.connectedComponents(blocked, labels=comp, connectivity=8, ltype=cv2.CV_32S)
+    return comp
 
-    Pixel label k of `distanceTransformWithLabels` is the k-th blocked cell in raster order.  The
-    table has a small dtype so the one grid-wide lookup (np.take) moves few bytes; labels are
-    >= 1 everywhere, so entry 0 is never read.
+
+class Transform:
+    """A padded grid's distance and feature transform, for a robot needing `required` cells of
+    clearance: `clearance` (float32, cells from the nearest obstacle's edge), `feat` (each
+    cell's nearest blocked cell of the map, flat), `free` (uint8 1/0: the robot fits) and
+    `comp` (the 8-connected components of the cells it does not fit in, or None until
+    `voronoi_cells` needs them).  Work arrays are the calling thread's (`scratch`).
+
+    A robot that needs clearance gets the exact Euclidean transform (kernels.edt_*: whether it
+    fits must be exact).  A point robot keeps cv2's labelled transform (5x5 mask, within a few
+    per cent of exact): on the Moving AI rooms its nearest cells give a diagram with 15 % more
+    nodes than the exact transform's ties do, and paths 2 % shorter in the median.
     """
-    blocked_b = free_u8 == 0
-    blocked = blocked_b.view(np.uint8)
-    zeros = np.flatnonzero(blocked_b)
-    comp_img = scratch("comp", free_u8.shape, np.int32)
-    n_comp, _ = cv2.connectedComponents(blocked, labels=comp_img, connectivity=8)
-    lut = np.empty(zeros.size + 1, dtype=np.uint8 if n_comp < 256 else np.int32)
-    lut[0] = 0
-    np.take(comp_img.ravel(), zeros, out=lut[1:], mode="clip")
-    return blocked, zeros, lut
+
+    def __init__(self, free_u8: np.ndarray, required: float = 0.0) -> None:
+        h, w = free_u8.shape
+        parallel = free_u8.size >= PARALLEL_MIN
+        if required > 0:
+            self._exact(free_u8, float(required), parallel)
+            return
+        # The obstacle side (components, blocked cells in raster order) does not depend on the
+        # transform: on the worker while cv2 (which drops the GIL) does the transform.
+        comp = scratch("comp", (h, w), np.int32)
+        side = _pool().submit(_point_side, free_u8, comp) if parallel else None
+        labels = scratch("feat", (h, w), np.int32)
+        dist, _ = cv2.distanceTransformWithLabels(
+            free_u8, cv2.DIST_L2, 5, labels=labels, labelType=cv2.DIST_LABEL_PIXEL
+        )
+        # in place, one pass: dist is ours and only the clearance is kept
+        self.clearance = cv2.threshold(
+            cv2.subtract(dist, 0.5, dst=dist), 0.0, 0.0, cv2.THRESH_TOZERO, dst=dist
+        )[1]
+        self.comp, zeros = side.result() if side is not None else _point_side(free_u8, comp)
+        kernels.pixel_features(labels, zeros)
+        self.feat = labels
+        self.free = free_u8
+
+    def _exact(self, free_u8: np.ndarray, required: float, parallel: bool) -> None:
+        h, w = free_u8.shape
+        near_row = scratch("near_row", (h, w), np.int32)
+        self.clearance = np.empty((h, w), dtype=np.float32)  # kept by the roadmap: not scratch
+        self.feat = scratch("feat", (h, w), np.int32)
+        self.free = np.empty((h, w), dtype=np.uint8)
+        kernels.edt_columns(free_u8, near_row)
+        # Rows are independent: the second half on the worker.
+        mid = h // 2 if parallel else h
+        rows_f = (
+            _pool().submit(kernels.edt_rows, near_row, required, self.clearance, self.feat,
+                           self.free, mid, h)
+            if parallel else None
+        )  # fmt: skip
+        kernels.edt_rows(near_row, required, self.clearance, self.feat, self.free, 0, mid)
+        if rows_f is not None:
+            rows_f.result()
+        self.comp = None
 
 
-def _ridge(d: np.ndarray) -> np.ndarray:
-    """255 where d is a local maximum across rows or columns (strict on the left/upper side)."""
-    gt, ge = cv2.CMP_GT, cv2.CMP_GE  # cv2 compares: a few times faster than numpy's
-    ridge = np.zeros(d.shape, dtype=np.uint8)
-    ridge[:, 1:-1] = cv2.bitwise_and(
-        cv2.compare(d[:, 1:-1], d[:, :-2], gt), cv2.compare(d[:, 1:-1], d[:, 2:], ge)
-    )
-    ridge[1:-1] |= cv2.bitwise_and(
-        cv2.compare(d[1:-1], d[:-2], gt), cv2.compare(d[1:-1], d[2:], ge)
-    )
-    return ridge
+def _point_side(free_u8: np.ndarray, comp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The blocked cells' components (into comp) and their flat indices in raster order."""
+    blocked = _blocked(free_u8)
+    return _components(blocked, comp), np.flatnonzero(blocked).astype(np.int32)
 
 
-def voronoi_mask(free_u8: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Voronoi cells of a padded uint8 grid (1 = free) and its distance transform (cells).
+def _blocked(free_u8: np.ndarray) -> np.ndarray:
+    return cv2.compare(free_u8, 0, cv2.CMP_EQ)
 
-    Two kinds of cells, from one labelled distance transform:
+
+def voronoi_cells(t: Transform) -> tuple[np.ndarray, np.ndarray]:
+    """The Voronoi cells of a transformed grid: a bool mask, and their flat indices ascending.
+
+    Two kinds of cells (one compiled pass, kernels.voronoi_cells):
     - component boundaries: of each pair of 4-neighbours whose nearest obstacle components
       differ, one cell is marked (the left/upper one, or the free one when the other is
       blocked: blocked cells carry their own component, so a one-cell doorway between two wall
       pieces, where the tie may fall to either side, is still marked where the passage is);
-    - same-component ridges: ridge cells of the distance transform (a local maximum across rows
-      or columns, strict on one side so the ridge is one cell thick) whose nearest obstacle
-      point and a neighbour's are far apart -- a doorway or corridor in one connected wall, which
-      the diagram of components alone would leave out.  Only ridge cells, a few per cent of
-      the grid, are looked up.
+    - same-component ridges: ridge cells of the clearance (a local maximum across rows or
+      columns, strict on one side so the ridge is one cell thick) whose nearest blocked cell and
+      a neighbour's are far apart -- a doorway or corridor in one connected wall, which the
+      diagram of components alone would leave out -- and one-cell-wide passages.
+    The grid must have a blocked border (`pad`).
     """
-    # The obstacle side (blocked cells, their components, the label -> component table) does
-    # not depend on the distance transform: on a worker thread it runs while cv2 (which drops
-    # the GIL) does the transform, the one step that is most of the time.
-    side = _pool().submit(_obstacle_side, free_u8) if free_u8.size >= PARALLEL_MIN else None
-    labels = scratch("labels", free_u8.shape, np.int32)
-    dist, _ = cv2.distanceTransformWithLabels(
-        free_u8, cv2.DIST_L2, 5, labels=labels, labelType=cv2.DIST_LABEL_PIXEL
-    )
-    h, w = free_u8.shape
-    blocked, zeros, lut = side.result() if side is not None else _obstacle_side(free_u8)
-    # Ridge cells need only the distances: again on the worker, beside the component boundaries.
-    ridge_f = _pool().submit(_ridge, dist) if side is not None else None
-    nearest = scratch("nearest", labels.shape, lut.dtype)
-    np.take(lut, labels, out=nearest, mode="clip")  # clip: no bounds checks
-    # Component boundaries: of each differing pair, the first cell if free, else the second;
-    # blocked cells are dropped by the final AND with `free`.
-    mark = np.zeros((h, w), dtype=np.uint8)
-    ne = cv2.CMP_NE
-    for a, b in (
-        ((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
-        ((slice(None, -1), slice(None)), (slice(1, None), slice(None))),
-    ):
-        differ = cv2.compare(nearest[a], nearest[b], ne)
-        mark[a] |= cv2.bitwise_and(differ, free_u8[a])
-        mark[b] |= cv2.bitwise_and(differ, blocked[a])
-    mark = cv2.bitwise_and(mark, free_u8)  # 0/1 and free: viewed as bool below
+    if t.comp is None:
+        t.comp = _components(_blocked(t.free), scratch("comp", t.free.shape, np.int32))
+    mark = np.empty(t.free.shape, dtype=np.uint8)
+    out = scratch("cells", (t.free.size,), np.int64)
+    n = kernels.voronoi_cells(t.free, t.comp, t.clearance, t.feat, FAR_RATIO, FAR_SLACK, mark,
+                              out)  # fmt: skip
+    return mark.view(bool), out[:n].copy()
 
-    d = dist
-    ridge = ridge_f.result() if ridge_f is not None else _ridge(dist)
-    ridge = cv2.bitwise_and(ridge, cv2.compare(mark, 0, cv2.CMP_EQ))
-    pts = cv2.findNonZero(ridge)  # blocked cells have d = 0: never a strict maximum
-    if pts is None:
-        return mark.view(bool), dist
-    pts = pts.reshape(-1, 2)
-    cand = pts[:, 1].astype(np.int64) * w + pts[:, 0]
-    lab, df, near = labels.ravel(), d.ravel(), nearest.ravel()
-    zc = zeros[lab[cand] - 1]
-    xc, yc, dc, kc = zc % w, zc // w, df[cand], near[cand]
-    far = np.zeros(cand.size, dtype=bool)
-    for off in (1, -1, w, -w):
-        nb = cand + off
-        zn = zeros[lab[nb] - 1]
-        reach = FAR_RATIO * np.maximum(dc, df[nb]) + FAR_SLACK
-        apart = (xc - zn % w) ** 2 + (yc - zn // w) ** 2 > reach * reach
-        far |= apart & (near[nb] == kc)  # across components is the first kind's job
-    # A one-cell-wide passage (blocked on both sides across it) is its own medial axis, but its
-    # two walls' nearest points are too close for the test above: mark it as it is.
-    thin = ((df[cand + 1] == 0) & (df[cand - 1] == 0)) | ((df[cand + w] == 0) & (df[cand - w] == 0))
-    mark.ravel()[cand[far | thin]] = 1
-    mark = mark.view(bool)
-    return mark, dist
+
+def voronoi_mask(free_u8: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Voronoi cells of a padded uint8 grid (1 = free) as a bool mask, and its clearance."""
+    t = Transform(free_u8)
+    return voronoi_cells(t)[0], t.clearance
