@@ -366,7 +366,9 @@ class QueryIndex:
                 theirs = seeds[seed_comp == anchor]
                 pick = joining & (seed_anchor == anchor)
                 mine, mine_comp = seeds[pick], seed_comp[pick]
-                dist, at = cKDTree(self.points(theirs)).query(self.points(mine))
+                # Unbalanced, uncompacted: half the build time, the same nearest cells.
+                tree = cKDTree(self.points(theirs), balanced_tree=False, compact_nodes=False)
+                dist, at = tree.query(self.points(mine))
                 by = np.lexsort((dist, mine_comp))
                 comp_sorted = mine_comp[by]
                 starts_c = np.flatnonzero(np.r_[True, comp_sorted[1:] != comp_sorted[:-1]])
@@ -395,40 +397,41 @@ class QueryIndex:
         # Read only where comp says a wave has been: no fill needed.
         par = voronoi.scratch("bridge_par", (size,), np.int32)
         par[seeds] = -1
+        when = voronoi.scratch("bridge_when", (size,), np.int32)
+        when[seeds] = 0
+        cur = voronoi.scratch("bridge_cur", (size,), np.int64)
+        nxt = voronoi.scratch("bridge_nxt", (size,), np.int64)
         frontier = seeds[~anchored[seed_comp]]
-        while frontier.size and needed:
+        nf = frontier.size
+        cur[:nf] = frontier
+        layer = 0
+        while nf and needed:
+            # The waves run compiled up to the next layer where two of them meet.
+            root = np.array([find(c) for c in range(n_comp)], dtype=np.int32)
+            nf, layer, src_m, nb_m = kernels.waves(free, offs, comp, root, par, when, cur, nf,
+                                                   nxt, layer)  # fmt: skip
+            if src_m.size == 0:
+                break
             merged = False
-            nb = (frontier[:, None] + offs).ravel()
-            ok = free[nb]
-            src, nb = np.repeat(frontier, 4)[ok], nb[ok]
-            a, b = comp[src], comp[nb]
-            new = b < 0
-            nbn, srcn = nb[new], src[new]
-            comp[nbn] = a[new]  # repeated cells: the last write wins in both arrays alike
-            par[nbn] = srcn
-            # Meetings: a cell another piece's wave had, or one two waves reached at once (the
-            # last write won it; the loser meets the winner there, else it might never move).
-            b = comp[nb]
-            meet = b != a
-            if meet.any():
-                src_m, nb_m, a, b = src[meet], nb[meet], a[meet], b[meet]
-                pair = np.minimum(a, b) * n_comp + np.maximum(a, b)
-                _, keep = np.unique(pair, return_index=True)  # one link per pair of pieces
-                for k in keep.tolist():
-                    i, j = int(src_m[k]), int(nb_m[k])
-                    ca, cb = find(int(comp[i])), find(int(comp[j]))
-                    if ca == cb:
-                        continue
-                    parent[ca] = cb
-                    anchored[cb] |= anchored[ca]
-                    merged = True
-                    needed -= 1
-                    link(_climb(par, i)[::-1] + _climb(par, j))  # piece ... i, j ... piece
-                if merged:  # waves of pieces now joined to their anchor stop
-                    anchored = settle()
-            frontier = nbn[par[nbn] == srcn]  # each new cell once
-            if merged:
+            a, b = comp[src_m], comp[nb_m]
+            pair = np.minimum(a, b) * n_comp + np.maximum(a, b)
+            _, keep = np.unique(pair, return_index=True)  # one link per pair of pieces
+            for k in keep.tolist():
+                i, j = int(src_m[k]), int(nb_m[k])
+                ca, cb = find(int(comp[i])), find(int(comp[j]))
+                if ca == cb:
+                    continue
+                parent[ca] = cb
+                anchored[cb] |= anchored[ca]
+                merged = True
+                needed -= 1
+                link(_climb(par, i)[::-1] + _climb(par, j))  # piece ... i, j ... piece
+            frontier = nxt[:nf]
+            if merged:  # waves of pieces now joined to their anchor stop
+                anchored = settle()
                 frontier = frontier[~anchored[comp[frontier]]]
+            nf = frontier.size
+            cur[:nf] = frontier
         return out
 
     def _to_node(self, cell, dense: _Flat, edge_u, edge_v) -> tuple[int, list[int]]:

@@ -327,81 +327,65 @@ def pixel_features(labels, zeros):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def voronoi_cells(  # pragma: no cover - compiled
-    free, comp, clearance, feat, far_ratio, far_slack, mark, out
+    free, comp, clearance, feat, far_ratio, far_slack, near, mark, out
 ):
-    """`voronoi.voronoi_mask`'s cells in one raster pass; returns how many went to out.
+    """`voronoi.voronoi_cells` in two passes over a padded grid (its border blocked); returns how
+    many cells went to out.
 
-    A cell's nearest obstacle component is comp at its nearest blocked cell (feat), or its own
-    for a blocked cell.  A free cell is marked when a 4-neighbour's component differs (for a
-    pair with a blocked first cell, the second cell), else when it is a same-component ridge:
-    a local maximum of the clearance across its row or column (strict on the left/upper side)
-    whose nearest blocked cell and a same-component neighbour's are far apart, or a one-cell
-    passage.  Marks reach a cell only from itself and from the cells before it (left, above),
-    so by the time the pass is at a cell its mark is final: out gets the cells in raster
-    order."""
+    A cell's nearest obstacle component (first pass, into near) is comp at its nearest blocked
+    cell (feat), or its own for a blocked cell.  A free cell is marked when a 4-neighbour's
+    component differs (for a pair with a blocked first cell, the second cell), else when it is
+    a same-component ridge: a local maximum of the clearance across its row or column (strict
+    on the left/upper side) whose nearest blocked cell and a same-component neighbour's are far
+    apart, or a one-cell passage.  Marks reach a cell only from itself and from the cells before
+    it (left, above), so by the time the second pass is at a cell its mark is final: out gets
+    the cells in raster order.  Free cells are never on the border, so their neighbours are
+    all in the grid; a pair across a row's end is two border cells."""
     h, w = free.shape
-    fl, cl, ft, cp, mk = free.ravel(), clearance.ravel(), feat.ravel(), comp.ravel(), mark.ravel()
+    fl, cl, ft, cp = free.ravel(), clearance.ravel(), feat.ravel(), comp.ravel()
+    nr, mk = near.ravel(), mark.ravel()
+    size = fl.size
+    for c in range(size):
+        nr[c] = cp[c] if fl[c] == 0 else cp[ft[c]]
     mk[:] = 0
-    # Each cell's nearest component, one row ahead: rows[y % 3] (the ridge test reads the row
-    # above as well).
-    rows = np.empty((3, w), dtype=np.int32)
-    for x in range(w):
-        rows[0, x] = cp[x] if fl[x] == 0 else cp[ft[x]]
     n = 0
-    for y in range(h):
-        here = rows[y % 3]
-        if y + 1 < h:
-            below = rows[(y + 1) % 3]
-            base = (y + 1) * w
-            for x in range(w):
-                b = base + x
-                below[x] = cp[b] if fl[b] == 0 else cp[ft[b]]
-        for x in range(w):
-            c = y * w + x
-            kc = here[x]
-            if x + 1 < w and here[x + 1] != kc:
-                if fl[c]:
-                    mk[c] = 1
-                elif fl[c + 1]:
-                    mk[c + 1] = 1
-            if y + 1 < h and below[x] != kc:
-                if fl[c]:
-                    mk[c] = 1
-                elif fl[c + w]:
-                    mk[c + w] = 1
-            if fl[c] == 0:
-                continue
-            if mk[c]:
-                out[n] = c
-                n += 1
-                continue
-            dc = cl[c]
-            ridge = (0 < x < w - 1 and dc > cl[c - 1] and dc >= cl[c + 1]) or (
-                0 < y < h - 1 and dc > cl[c - w] and dc >= cl[c + w]
-            )
-            if not ridge:
-                continue
-            # A one-cell-wide passage is its own medial axis (its walls' nearest points are
-            # too close for the test below).
-            hit = (fl[c - 1] == 0 and fl[c + 1] == 0) or (fl[c - w] == 0 and fl[c + w] == 0)
-            if not hit:
-                zc = ft[c]
-                zx, zy = zc % w, zc // w
-                above = rows[(y + 2) % 3]
-                for nb, kb in ((c + 1, here[x + 1]), (c - 1, here[x - 1]), (c + w, below[x]),
-                               (c - w, above[x])):  # fmt: skip
-                    if kb != kc:
-                        continue  # across components is the boundaries' job
-                    zn = ft[nb]
-                    reach = far_ratio * (max(dc, cl[nb]) + 0.5) + far_slack
-                    ex, ey = zx - zn % w, zy - zn // w
-                    if ex * ex + ey * ey > reach * reach:
-                        hit = True
-                        break
-            if hit:
-                mk[c] = 1
-                out[n] = c
-                n += 1
+    for c in range(size - w):
+        kc = nr[c]
+        right = nr[c + 1] != kc
+        down = nr[c + w] != kc
+        if fl[c] == 0:
+            if right and fl[c + 1]:
+                mk[c + 1] = 1
+            if down and fl[c + w]:
+                mk[c + w] = 1
+            continue
+        if right or down or mk[c]:
+            mk[c] = 1
+            out[n] = c
+            n += 1
+            continue
+        dc = cl[c]
+        if not ((dc > cl[c - 1] and dc >= cl[c + 1]) or (dc > cl[c - w] and dc >= cl[c + w])):
+            continue
+        # A one-cell-wide passage is its own medial axis (its walls' nearest points are too
+        # close for the test below).
+        hit = (fl[c - 1] == 0 and fl[c + 1] == 0) or (fl[c - w] == 0 and fl[c + w] == 0)
+        if not hit:
+            zc = ft[c]
+            zx, zy = zc % w, zc // w
+            for nb in (c + 1, c - 1, c + w, c - w):
+                if nr[nb] != kc:
+                    continue  # across components is the boundaries' job
+                zn = ft[nb]
+                reach = far_ratio * (max(dc, cl[nb]) + 0.5) + far_slack
+                ex, ey = zx - zn % w, zy - zn // w
+                if ex * ex + ey * ey > reach * reach:
+                    hit = True
+                    break
+        if hit:
+            mk[c] = 1
+            out[n] = c
+            n += 1
     return n
 
 
@@ -424,6 +408,66 @@ def sight_table(free, table):  # pragma: no cover - compiled
             table[r + x + 1] = acc
             col[x] += b
             table[n_rows + x * (h + 1) + y + 1] = col[x]
+
+
+@njit(cache=True, nogil=True)
+def waves(free, offs, comp, root, par, when, cur, nf, nxt, layer):  # pragma: no cover - compiled
+    """The bridges' breadth-first waves (`QueryIndex._bridges`), layer after layer, until a
+    layer where two pieces' waves meet or no wave moves; returns (next frontier size, the layer
+    reached, the meetings' cells on each side).
+
+    One layer is what the vectorised version did with whole arrays: every move from a
+    frontier cell (cur[:nf], in order) to a free cell no wave had before this layer claims it
+    for the frontier cell's piece (comp) with that cell as its way back (par; when two claim a
+    cell, the last wins); then every such move whose far cell is another piece's, the
+    claimed ones included, is a meeting; the next frontier (into nxt) is each claimed cell
+    once, from its winning claim.  when[c] is the layer a cell was claimed in.  Meetings of
+    pieces already joined (the same root) do not count: nothing is done with them."""
+    nm = 0
+    while nf > 0:
+        layer += 1
+        for i in range(nf):
+            src = cur[i]
+            a = comp[src]
+            for k in range(offs.size):
+                nb = src + offs[k]
+                if free[nb] and (comp[nb] < 0 or when[nb] == layer):
+                    comp[nb] = a
+                    par[nb] = src
+                    when[nb] = layer
+        n_next = 0
+        for i in range(nf):
+            src = cur[i]
+            a = comp[src]
+            for k in range(offs.size):
+                nb = src + offs[k]
+                if not free[nb]:
+                    continue
+                b = comp[nb]
+                if b != a:
+                    if root[b] != root[a]:
+                        nm += 1
+                elif when[nb] == layer and par[nb] == src:
+                    nxt[n_next] = nb
+                    n_next += 1
+        if nm > 0:
+            src_m = np.empty(nm, dtype=np.int64)
+            nb_m = np.empty(nm, dtype=np.int64)
+            m = 0
+            for i in range(nf):
+                src = cur[i]
+                a = comp[src]
+                for k in range(offs.size):
+                    nb = src + offs[k]
+                    if free[nb] and comp[nb] != a and root[comp[nb]] != root[a]:
+                        src_m[m] = src
+                        nb_m[m] = nb
+                        m += 1
+            return n_next, layer, src_m, nb_m
+        for i in range(n_next):
+            cur[i] = nxt[i]
+        nf = n_next
+    return 0, layer, np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
 
 
 def warm_up() -> None:

@@ -166,9 +166,10 @@ def voronoi_cells(t: Transform) -> tuple[np.ndarray, np.ndarray]:
     if t.comp is None:
         t.comp = _components(_blocked(t.free), scratch("comp", t.free.shape, np.int32))
     mark = np.empty(t.free.shape, dtype=np.uint8)
+    near = scratch("near", t.free.shape, np.int32)
     out = scratch("cells", (t.free.size,), np.int64)
-    n = kernels.voronoi_cells(t.free, t.comp, t.clearance, t.feat, FAR_RATIO, FAR_SLACK, mark,
-                              out)  # fmt: skip
+    n = kernels.voronoi_cells(t.free, t.comp, t.clearance, t.feat, FAR_RATIO, FAR_SLACK, near,
+                              mark, out)  # fmt: skip
     return mark.view(bool), out[:n].copy()
 
 
