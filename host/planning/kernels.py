@@ -470,6 +470,87 @@ def waves(free, offs, comp, root, par, when, cur, nf, nxt, layer):  # pragma: no
     return 0, layer, np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
 
 
+@njit(cache=True, nogil=True)
+def corner_cells(sf, ff, idx, w, out):  # pragma: no cover - compiled
+    """`roadmap._repair_corners`' cells to add (into out; returns how many): where the diagram
+    steps diagonally down past a blocked cell, the free cell on the other side.  Read from the
+    diagram as it was: nothing added here is seen by a later cell."""
+    n = 0
+    for i in range(idx.size):
+        c = idx[i]
+        for off_c in (1, -1):
+            o1, o2 = c + w, c + off_c
+            f1, f2 = ff[o1], ff[o2]
+            if sf[c + w + off_c] and not sf[o1] and not sf[o2] and f1 != f2:
+                out[n] = o1 if f1 else o2
+                n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def neighbour_table(sf, ff, idx, offs, sides, pos, nbr):  # pragma: no cover - compiled
+    """`roadmap._neighbours`: nbr[i, k] = the m-adjacent diagram neighbour of idx[i] in step k
+    (its index in idx), or -1.  A diagonal step (sides[k] != 0) needs both cells beside it free
+    and neither of them in the diagram.  pos is grid-sized scratch."""
+    for i in range(idx.size):
+        pos[idx[i]] = i
+    for i in range(idx.size):
+        c = idx[i]
+        for k in range(offs.size):
+            nb = c + offs[k]
+            ok = sf[nb]
+            if ok and sides[k, 0] != 0:
+                o1, o2 = c + sides[k, 0], c + sides[k, 1]
+                ok = not sf[o1] and not sf[o2] and ff[o1] and ff[o2]
+            nbr[i, k] = pos[nb] if ok else -1
+
+
+@njit(cache=True, nogil=True)
+def chain_walk(nbr, same, roots, walk, head):  # pragma: no cover - compiled
+    """`roadmap._walk`'s depth-first walk (scipy's depth_first_order from the first virtual
+    cell, preorder, each cell's links in order) over the links of nbr where same, with virtual
+    cells n + k linked to roots[k] and to n + k + 1.  The real cells walked go to walk, head[j]
+    = the walk came to walk[j] from a virtual cell; returns how many."""
+    n = nbr.shape[0]
+    m = roots.size
+    seen = np.zeros(n + m, dtype=np.bool_)
+    stack = np.empty(n + m, dtype=np.int64)
+    at = np.zeros(n + m, dtype=np.int64)  # where each stacked cell's scan of its links resumes
+    top = 0
+    stack[0] = n
+    seen[n] = True
+    count = 0
+    while top >= 0:
+        v = stack[top]
+        nxt = -1
+        if v < n:
+            while at[v] < nbr.shape[1]:
+                k = at[v]
+                at[v] += 1
+                if same[v, k] and not seen[nbr[v, k]]:
+                    nxt = nbr[v, k]
+                    break
+        else:
+            while at[v] < 2:
+                k = at[v]
+                at[v] += 1
+                u = roots[v - n] if k == 0 else v + 1
+                if u < n + m and not seen[u]:
+                    nxt = u
+                    break
+        if nxt < 0:
+            top -= 1
+            continue
+        seen[nxt] = True
+        if nxt < n:
+            walk[count] = nxt
+            head[count] = v >= n
+            count += 1
+        top += 1
+        stack[top] = nxt
+    return count
+
+
 def warm_up() -> None:
     """Load (or compile, on a cold cache) every kernel, with the types the planner passes: a
     few seconds once, not in a query."""

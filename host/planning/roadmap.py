@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, depth_first_order
+from scipy.sparse.csgraph import connected_components
 
-from . import voronoi
+from . import kernels, voronoi
 
 SQRT2 = math.sqrt(2.0)
 
@@ -91,14 +91,9 @@ def _repair_corners(skel: np.ndarray, free: np.ndarray, idx: np.ndarray, w: int)
     The step itself would cut the blocked cell's corner; the cell added makes it two straight
     steps.  Where both side cells are blocked the wall really is closed there and no link is made.
     """
-    sf, ff = skel.ravel(), free.ravel()
-    added = []
-    for off_r, off_c in ((w, 1), (w, -1)):
-        o1, o2 = idx + off_r, idx + off_c
-        f1, f2 = ff[o1], ff[o2]
-        need = sf[idx + off_r + off_c] & ~sf[o1] & ~sf[o2] & (f1 ^ f2)
-        added += [o1[need & f1], o2[need & f2]]
-    extra = np.concatenate(added)
+    sf = skel.ravel()
+    extra = np.empty(2 * idx.size, dtype=np.int64)
+    extra = extra[: kernels.corner_cells(sf, free.ravel(), idx, w, extra)]
     if extra.size == 0:
         return idx
     sf[extra] = True
@@ -117,20 +112,13 @@ def _neighbours(skel: np.ndarray, free: np.ndarray, idx: np.ndarray, w: int) -> 
     Values index `idx`.  The table is symmetric (b is a's neighbour iff a is b's), and row-major
     order of its valid entries is already a CSR adjacency: no sorting anywhere.
     """
-    sf, ff = skel.ravel(), free.ravel()
-    pos = voronoi.scratch("pos", sf.shape, np.int32)  # read only where sf is True, so no fill
-    pos[idx] = np.arange(idx.size, dtype=np.int32)
-    # Built one step at a time as rows of an (8, n) array (whole-row writes, no masked column
-    # stores, which numpy does slowly), then turned into the (n, 8) table.
-    by_step = np.empty((8, idx.size), dtype=np.int32)
-    for k, (dr, dc) in enumerate(_STEPS):
-        nb = idx + (dr * w + dc)
-        ok = sf[nb]  # in range: Voronoi cells are free, never on the blocked border
-        if dr and dc:  # diagonal: only past two free cells, neither of them in the diagram
-            o1, o2 = idx + dr * w, idx + dc
-            ok &= ~sf[o1] & ~sf[o2] & ff[o1] & ff[o2]
-        np.copyto(by_step[k], np.where(ok, pos[nb], -1))  # pos[nb] is garbage where not ok
-    return np.ascontiguousarray(by_step.T)
+    offs = np.array([dr * w + dc for dr, dc in _STEPS], dtype=np.int64)
+    # A diagonal step's two cells beside it (0, 0 for a straight one).
+    sides = np.array([(dr * w, dc) if dr and dc else (0, 0) for dr, dc in _STEPS], dtype=np.int64)
+    pos = voronoi.scratch("pos", (skel.size,), np.int32)  # read only where skel is True
+    nbr = np.empty((idx.size, 8), dtype=np.int32)
+    kernels.neighbour_table(skel.ravel(), free.ravel(), idx, offs, sides, pos, nbr)
+    return nbr
 
 
 def _row_count(mask: np.ndarray) -> np.ndarray:
@@ -167,25 +155,37 @@ def _csr(nbr: np.ndarray, keep: np.ndarray, roots: np.ndarray) -> csr_matrix:
 
 
 def _walk(nbr: np.ndarray, valid: np.ndarray, is_node: np.ndarray, nb_node: np.ndarray):
-    """One depth-first walk that lays out every chain and every node cluster: (walk, heads, g).
+    """One depth-first walk that lays out every chain and every node cluster: (walk, heads).
 
-    The graph keeps the links between cells of the same kind (edge-edge, node-node; chains and
+    The walk keeps the links between cells of the same kind (edge-edge, node-node; chains and
     clusters never share a link) and adds virtual roots leading to every chain end and every
-    node cell.  A chain is a path: the walk enters it at one end, runs to the other and backs
-    out; a cluster is explored whole before the walk returns to the roots.  So each chain and
-    each cluster comes out contiguous (a chain in order), starting where the walk's predecessor
-    is a virtual root: no labelling, no sorting.  Edge cells no root reaches are pure cycles.
+    node cell (`_csr`).  A chain is a path: the walk enters it at one end, runs to the other and
+    backs out; a cluster is explored whole before the walk returns to the roots.  So each chain
+    and each cluster comes out contiguous (a chain in order), starting where the walk's
+    predecessor is a virtual root: no labelling, no sorting.  Edge cells no root reaches are
+    pure cycles.  Compiled (kernels.chain_walk): scipy's depth_first_order over `_csr`'s graph,
+    in the same order.
     """
-    n = nbr.shape[0]
-    same = valid & ~(nb_node ^ is_node[:, None])  # links between cells of the same kind
-    ends = np.flatnonzero(~is_node & _row_any(nb_node))
-    roots = np.concatenate([ends, np.flatnonzero(is_node)])
-    g = _csr(nbr, same, roots)
+    same = _same(valid, is_node, nb_node)
+    roots = _roots(is_node, nb_node)
     if roots.size == 0:  # nothing but pure cycles
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool), g
-    order, pred = depth_first_order(g, n, directed=True, return_predecessors=True)
-    walk = order[order < n]
-    return walk, pred[walk] >= n, g
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
+    n = nbr.shape[0]
+    walk = np.empty(n, dtype=np.int64)
+    head = np.empty(n, dtype=np.bool_)
+    k = kernels.chain_walk(nbr, same, roots, walk, head)
+    return walk[:k], head[:k]
+
+
+def _same(valid: np.ndarray, is_node: np.ndarray, nb_node: np.ndarray) -> np.ndarray:
+    """The links between cells of the same kind."""
+    return valid & ~(nb_node ^ is_node[:, None])
+
+
+def _roots(is_node: np.ndarray, nb_node: np.ndarray) -> np.ndarray:
+    """Every chain end (an edge cell next to a node), then every node cell."""
+    ends = np.flatnonzero(~is_node & _row_any(nb_node))
+    return np.concatenate([ends, np.flatnonzero(is_node)])
 
 
 def _graph(
@@ -200,16 +200,17 @@ def _graph(
     valid = nbr >= 0
     is_node = _row_count(valid) != 2
     nb_node = valid & is_node[nbr]
-    walk, head, g = _walk(nbr, valid, is_node, nb_node)
+    walk, head = _walk(nbr, valid, is_node, nb_node)
     if walk.size < n:
         # Pure cycles: make one cell of each a node, so the cycle becomes a chain from it to itself.
         seen = np.zeros(n, dtype=bool)
         seen[walk] = True
+        g = _csr(nbr, _same(valid, is_node, nb_node), _roots(is_node, nb_node))
         _, comp = connected_components(g, directed=True, connection="weak")
         lonely = np.flatnonzero(~seen)
         is_node[lonely[np.unique(comp[lonely], return_index=True)[1]]] = True
         nb_node = valid & is_node[nbr]
-        walk, head, _ = _walk(nbr, valid, is_node, nb_node)
+        walk, head = _walk(nbr, valid, is_node, nb_node)
 
     seg = np.cumsum(head) - 1  # chain or cluster of each walked cell
     starts = np.r_[np.flatnonzero(head), walk.size]
