@@ -29,7 +29,6 @@ import cv2
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from . import kernels, voronoi
@@ -302,8 +301,9 @@ class QueryIndex:
         rm = self.rm
         if n_nodes == 0:
             return []
-        adj = csr_matrix((np.ones(len(edge_u)), (edge_u, edge_v)), shape=(n_nodes, n_nodes))
-        n_comp, node_comp = connected_components(adj, directed=False)
+        node_comp = np.empty(n_nodes, dtype=np.int64)
+        n_comp = kernels.components(n_nodes, np.asarray(edge_u, dtype=np.int64),
+                                    np.asarray(edge_v, dtype=np.int64), node_comp)  # fmt: skip
         if n_comp <= 1:
             return []
         comp_region = np.zeros(n_comp, dtype=np.int64)
@@ -514,25 +514,7 @@ class QueryIndex:
             straight[1:-1] = d[:-1] == d[1:]
         keep = np.flatnonzero(~straight | pinned)
         dirty = ~pinned[keep]
-        for _ in range(64):
-            removed = False
-            for parity in (1, 2):
-                inner = np.arange(parity, keep.size - 1, 2)
-                inner = inner[dirty[inner]]
-                if inner.size == 0:
-                    continue
-                vis = self.sight.visible(pts[keep[inner - 1]], pts[keep[inner + 1]])
-                dirty[inner] = False
-                gone = inner[vis]
-                if gone.size:
-                    dirty[gone - 1] = True
-                    dirty[gone + 1] = True
-                    dirty &= ~pinned[keep]
-                    keep = np.delete(keep, gone)
-                    dirty = np.delete(dirty, gone)
-                    removed = True
-            if not removed:
-                break
+        keep = keep[: kernels.simplify(*self.sight.args, pts, pinned, keep, dirty, 64)]
         edge_of = np.repeat(np.arange(n_edges), np.diff(starts))[keep]
         bounds = np.searchsorted(edge_of, np.arange(n_edges + 1))
         poly = pts[keep]

@@ -551,6 +551,84 @@ def chain_walk(nbr, same, roots, walk, head):  # pragma: no cover - compiled
     return count
 
 
+@njit(cache=True, nogil=True)
+def components(n, u, v, label):  # pragma: no cover - compiled
+    """Connected components of the undirected graph on n nodes with edges u[i]-v[i]: label[x]
+    = its component, numbered by each one's lowest node (as scipy's connected_components);
+    returns how many."""
+    parent = np.arange(n)
+    for i in range(u.size):
+        a, b = u[i], v[i]
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a != b:
+            if a < b:
+                parent[b] = a
+            else:
+                parent[a] = b
+    k = 0
+    for x in range(n):
+        r = x
+        while parent[r] != r:
+            r = parent[r]
+        parent[x] = r
+        if r == x:
+            label[x] = k
+            k += 1
+        else:
+            label[x] = label[r]
+    return k
+
+
+@njit(cache=True, nogil=True)
+def simplify(  # pragma: no cover - compiled
+    table, base1, stride0, stride1, pts, pinned, keep, dirty, rounds
+):
+    """`QueryIndex._simplify`'s prune, in place: rounds of odd, then even vertices of keep[:m]
+    (indices into pts), each dropped when its two neighbours see each other; only vertices
+    marked dirty are checked (a neighbour went since they were last), never pinned ones.  In
+    one parity no two checked vertices are neighbours, so checking them one after another sees
+    what the batch did.  Returns how many vertices are kept."""
+    m = keep.size
+    gone = np.zeros(m, dtype=np.bool_)
+    for _ in range(rounds):
+        removed = False
+        for parity in (1, 2):
+            any_gone = False
+            for i in range(parity, m - 1, 2):
+                if not dirty[i]:
+                    continue
+                dirty[i] = False
+                a, b = keep[i - 1], keep[i + 1]
+                if clear(table, base1, stride0, stride1, pts[a, 0], pts[a, 1], pts[b, 0],
+                         pts[b, 1]):  # fmt: skip
+                    gone[i] = True
+                    any_gone = True
+            if not any_gone:
+                continue
+            for i in range(parity, m - 1, 2):
+                if gone[i]:
+                    dirty[i - 1] = True
+                    dirty[i + 1] = True
+            j = 0
+            for i in range(m):
+                if gone[i]:
+                    gone[i] = False
+                    continue
+                keep[j] = keep[i]
+                dirty[j] = dirty[i] and not pinned[keep[i]]
+                j += 1
+            m = j
+            removed = True
+        if not removed:
+            break
+    return m
+
+
 def warm_up() -> None:
     """Load (or compile, on a cold cache) every kernel, with the types the planner passes: a
     few seconds once, not in a query."""
