@@ -651,3 +651,18 @@ def warm_up() -> None:
     tgt = np.array([1], dtype=np.int64)
     dijkstra(indptr, np.array([1], dtype=np.int32), one, 0, tgt, one, np.inf, np.zeros((1, 2)),
              two, two.copy(), np.zeros(2, dtype=np.int32))  # fmt: skip
+    # A new map's passes, with the types a build passes: a small room built for a point robot
+    # and for one that needs clearance, one query on each, and the bridges' waves (which only
+    # some maps need).
+    from .planner import GridPlanner  # here: the planner imports this module
+
+    room = np.ones((24, 40), dtype=bool)
+    room[:, 19:21] = False
+    room[10:14, 19:21] = True  # a doorway
+    room[4:8, 5:9] = False
+    for need in (0.0, 1.5):
+        GridPlanner(room, need).plan((2, 2), (37, 21))
+    cells = np.zeros(9, dtype=np.int32)
+    at = np.zeros(9, dtype=np.int64)
+    waves(free, moves[:, 0].copy(), cells.copy(), np.zeros(1, dtype=np.int32), cells.copy(),
+          cells.copy(), at, 0, at.copy(), 0)  # fmt: skip
