@@ -134,6 +134,7 @@ def bench_new_map(results: dict) -> None:
     # the figures are kept: holding on to the planners would make each build pay for fresh
     # pages, which a gateway replacing its planner does not.
     parts: dict[str, list[tuple[float, float, float, float, int]]] = {n: [] for n, _ in robots}
+    steps: dict[str, dict[str, list[float]]] = {n: {} for n, _ in robots}  # each build's steps
     ldt_t, exact_t, skel_t, skel_c = [], [], [], []
     for _ in range(BUILDS):
         for name, req in robots:
@@ -143,6 +144,8 @@ def bench_new_map(results: dict) -> None:
             parts[name].append(
                 (ms, cpu, p.roadmap.build_ms, p.index.build_ms, int(p.index.node_cell.size))
             )
+            for step, t in (p.roadmap.steps_ms | p.index.steps_ms).items():
+                steps[name].setdefault(step, []).append(t)
             del p
         ldt_t += times_ms(ldt_once, 1)
         exact_t += times_ms(exact_once, 1)
@@ -176,6 +179,9 @@ def bench_new_map(results: dict) -> None:
                  "skeletonize alone, CPU time")  # fmt: skip
         print(f"  {'Voronoi + graph':<44} {r['voronoi_graph_ms']:9.3f} ms;   query index "
               f"{r['query_index_ms']:.3f} ms")  # fmt: skip
+        r["steps_ms"] = {step: med(ts) for step, ts in steps[name].items()}
+        each = ", ".join(f"{step} {t:.2f}" for step, t in r["steps_ms"].items())
+        print(f"  steps (wall, median, ms): {each}")
         key = "point" if name == "point robot" else "robot"
         base = {"skeletonize_ms": skel, "skeletonize_cpu_ms": skel_cpu} if skel else {}
         bench_results.figure(
@@ -200,7 +206,7 @@ def bench_new_map(results: dict) -> None:
     line("new map, point robot", base, astar_ms, "one grid A* query, no build")
     # What no build can go below: the transforms it starts from (the ratio is < 1).
     line("new map, point robot", base, ldt, "labelled distance transform")
-    line(f"new map, robot {ROBOT:.2f} m", robot, ldt + exact, "labelled + exact transforms")
+    line(f"new map, robot {ROBOT:.2f} m", robot, exact, "exact distance transform")
     results["room_640x480"] = {
         "new_map": rows,
         "labelled_distance_transform_ms": ldt,

@@ -63,6 +63,7 @@ class QueryIndex:
         # worker when the planner asked for them (`grid_side`), else done here.
         pending, rm.side = rm.side, None
         n_reg, reg, self.sight = pending.result() if pending is not None else grid_side(rm.free)
+        steps = {"regions, sight (wait)": (time.perf_counter() - t0) * 1e3}
         w = rm.width
         self.w = w
         size = rm.free.size
@@ -102,7 +103,11 @@ class QueryIndex:
         dense = _Flat(flat, starts)
         self._mend(dense)
         edge_u, edge_v = rm.edge_u.tolist(), rm.edge_v.tolist()
+        t1 = time.perf_counter()
         bridges = self._bridges(n_nodes, edge_u, edge_v, dense)
+        t2 = time.perf_counter()
+        steps["cell tables, pockets, polylines"] = (t1 - t0) * 1e3 - steps["regions, sight (wait)"]
+        steps["bridges"] = (t2 - t1) * 1e3
         if bridges:
             clusters = np.zeros(size, dtype=bool)
             clusters[np.fromiter(cell_node.keys(), dtype=np.int64, count=len(cell_node))] = True
@@ -122,9 +127,16 @@ class QueryIndex:
         # Where each chain cell sits in its edge's dense polyline (mending may insert cells).
         self.dense_pos = np.zeros(size, dtype=np.int32)
         self._place(0)
+        t3 = time.perf_counter()
         self.poly, self.poly_pos, self.poly_cum = self._simplify(dense)
         self.edge_length = self.poly_cum.flat[self.poly_cum.starts[1:] - 1]
+        t4 = time.perf_counter()
         self._node_graph()
+        t5 = time.perf_counter()
+        steps["bridges"] += (t3 - t2) * 1e3  # and their cells placed
+        steps["simplify"] = (t4 - t3) * 1e3
+        steps["node graph"] = (t5 - t4) * 1e3
+        self.steps_ms = steps  # the build's steps (wall time), for the bench
         self.clearance_exact = math.inf  # cells: clearance below this is exact (patch.py)
         self.patches = 0
         self.patch_ms = 0.0

@@ -50,6 +50,7 @@ class Roadmap:
     build_ms: float
     # The caller's own grid passes (`build_roadmap`'s `side`), under way on the worker.
     side: Future[Any] | None = field(default=None, repr=False)
+    steps_ms: dict[str, float] = field(default_factory=dict)  # the build's steps (wall time)
 
     @property
     def width(self) -> int:
@@ -77,11 +78,16 @@ def build_roadmap(
     """
     t0 = time.perf_counter()
     t = voronoi.Transform(voronoi.pad(free), required)
+    t1 = time.perf_counter()
     pending = voronoi.submit(side, t.free) if side is not None else None
     skeleton, cells = voronoi.voronoi_cells(t)
+    t2 = time.perf_counter()
     rm = _graph(skeleton, t.free.view(bool), t.clearance, required, cells)
     rm.side = pending
-    rm.build_ms = (time.perf_counter() - t0) * 1e3
+    t3 = time.perf_counter()
+    rm.build_ms = (t3 - t0) * 1e3
+    rm.steps_ms = {"transform": (t1 - t0) * 1e3, "diagram": (t2 - t1) * 1e3,
+                   "graph": (t3 - t2) * 1e3}  # fmt: skip
     return rm
 
 
