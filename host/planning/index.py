@@ -29,7 +29,6 @@ import cv2
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csr_matrix
-from scipy.spatial import cKDTree
 
 from . import kernels, voronoi
 from .roadmap import Roadmap
@@ -47,6 +46,8 @@ NODE = -2  # cell_edge of a node's own cell
 # the STRAIGHT_TRIES nearest pairs of cells each.
 STRAIGHT_MAX_PIECES = 16
 STRAIGHT_TRIES = 32
+# The straight tries' nearest cells are found in square buckets of this many cells a side.
+NEAREST_BUCKET = 16
 # A query point first looks this many cells around itself for the nearest roadmap cell.
 NEAR_CELLS = 48
 
@@ -378,9 +379,7 @@ class QueryIndex:
                 theirs = seeds[seed_comp == anchor]
                 pick = joining & (seed_anchor == anchor)
                 mine, mine_comp = seeds[pick], seed_comp[pick]
-                # Unbalanced, uncompacted: half the build time, the same nearest cells.
-                tree = cKDTree(self.points(theirs), balanced_tree=False, compact_nodes=False)
-                dist, at = tree.query(self.points(mine))
+                dist, at = _nearest(theirs, mine, w)
                 by = np.lexsort((dist, mine_comp))
                 comp_sorted = mine_comp[by]
                 starts_c = np.flatnonzero(np.r_[True, comp_sorted[1:] != comp_sorted[:-1]])
@@ -537,6 +536,17 @@ class QueryIndex:
         cum = np.cumsum(seg)
         cum -= np.repeat(cum[bounds[:-1]], np.diff(bounds))
         return _Flat(poly, bounds), _Flat(keep - starts[edge_of], bounds), _Flat(cum, bounds)
+
+
+def _nearest(cells: np.ndarray, query: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """(distance, index) of the nearest of `cells` to each of `query` (flat cells of a grid w
+    wide; ties: the lowest index), compiled (kernels.nearest_cells)."""
+    ty, tx = np.divmod(cells, w)
+    qy, qx = np.divmod(query, w)
+    at = np.empty(query.size, dtype=np.int64)
+    dist = np.empty(query.size)
+    kernels.nearest_cells(tx, ty, qx, qy, NEAREST_BUCKET, at, dist)
+    return dist, at
 
 
 def grid_side(free: np.ndarray) -> tuple[int, np.ndarray, Sight]:

@@ -629,6 +629,56 @@ def simplify(  # pragma: no cover - compiled
     return m
 
 
+@njit(cache=True, nogil=True)
+def nearest_cells(tx, ty, qx, qy, bucket, at, dist):  # pragma: no cover - compiled
+    """For each query cell (qx, qy), the nearest of the cells (tx, ty): at = its index (the
+    lowest of equally near ones), dist = the distance.  The cells are binned in square buckets
+    of `bucket` cells; a query looks at rings of buckets round its own until no farther ring
+    can hold anything nearer."""
+    n = tx.size
+    x0, y0 = tx.min(), ty.min()
+    nbx = (tx.max() - x0) // bucket + 1
+    nby = (ty.max() - y0) // bucket + 1
+    start = np.zeros(nbx * nby + 1, dtype=np.int64)
+    for i in range(n):
+        start[((ty[i] - y0) // bucket) * nbx + (tx[i] - x0) // bucket + 1] += 1
+    for b in range(nbx * nby):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):  # in index order: each bucket's cells ascending
+        b = ((ty[i] - y0) // bucket) * nbx + (tx[i] - x0) // bucket
+        order[fill[b]] = i
+        fill[b] += 1
+    for q in range(qx.size):
+        x, y = qx[q], qy[q]
+        bx = min(max((x - x0) // bucket, 0), nbx - 1)
+        by = min(max((y - y0) // bucket, 0), nby - 1)
+        best, best_i = np.int64(1) << 62, -1
+        r = 0
+        while True:
+            for j in range(max(by - r, 0), min(by + r, nby - 1) + 1):
+                edge = j == by - r or j == by + r
+                step = 1 if edge else 2 * r
+                i = bx - r
+                while i <= bx + r:
+                    if 0 <= i < nbx:
+                        b = j * nbx + i
+                        for k in range(start[b], start[b + 1]):
+                            c = order[k]
+                            dx, dy = tx[c] - x, ty[c] - y
+                            d2 = dx * dx + dy * dy
+                            if d2 < best or (d2 == best and c < best_i):
+                                best, best_i = d2, c
+                    i += step if step > 0 else 1
+            # Everything in the next ring is at least r buckets away.
+            if (best_i >= 0 and best < (r * bucket) ** 2) or (r > nbx and r > nby):
+                break
+            r += 1
+        at[q] = best_i
+        dist[q] = math.sqrt(best)
+
+
 def warm_up() -> None:
     """Load (or compile, on a cold cache) every kernel, with the types the planner passes: a
     few seconds once, not in a query."""
@@ -652,8 +702,8 @@ def warm_up() -> None:
     dijkstra(indptr, np.array([1], dtype=np.int32), one, 0, tgt, one, np.inf, np.zeros((1, 2)),
              two, two.copy(), np.zeros(2, dtype=np.int32))  # fmt: skip
     # A new map's passes, with the types a build passes: a small room built for a point robot
-    # and for one that needs clearance, one query on each, and the bridges' waves (which only
-    # some maps need).
+    # and for one that needs clearance, one query on each, and the bridges' waves and nearest
+    # cells (which only some maps need).
     from .planner import GridPlanner  # here: the planner imports this module
 
     room = np.ones((24, 40), dtype=bool)
@@ -666,3 +716,5 @@ def warm_up() -> None:
     at = np.zeros(9, dtype=np.int64)
     waves(free, moves[:, 0].copy(), cells.copy(), np.zeros(1, dtype=np.int32), cells.copy(),
           cells.copy(), at, 0, at.copy(), 0)  # fmt: skip
+    xy = np.zeros(1, dtype=np.int64)
+    nearest_cells(xy, xy, xy, xy, 16, xy.copy(), np.zeros(1))
