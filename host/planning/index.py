@@ -667,7 +667,11 @@ def _climb(par: np.ndarray, cell: int) -> list[int]:
 def _pocket_cells(rm: Roadmap, reg: np.ndarray, n_reg: int) -> list[int]:
     """The most open cell of every free region that holds no Voronoi cell."""
     has = np.zeros(n_reg, dtype=bool)
-    has[reg[rm.skeleton]] = True
+    # The diagram's cells are its chains' and its node clusters' (the walk lays out all of
+    # them): two short lists, not a pass over the grid.
+    flat = reg.ravel()
+    has[flat[rm.chain]] = True
+    has[flat[np.fromiter(rm.cell_node, dtype=np.int64, count=len(rm.cell_node))]] = True
     has[0] = True  # label 0 is the blocked cells
     pockets = np.flatnonzero(~has)
     if pockets.size == 0:
