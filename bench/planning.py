@@ -194,6 +194,9 @@ def bench_new_map(results: dict) -> None:
         bench_results.figure(f"planning.new_map_{key}_cpu_ms", r["build_cpu_ms"], "ms", base,
                              "the same in CPU time")  # fmt: skip
         bench_results.figure(f"planning.new_map_{key}_nodes", r["nodes"], "nodes")
+        for step, t in r["steps_ms"].items():
+            bench_results.figure(f"planning.new_map_{key}_step_{slug(step)}_ms", t, "ms", base,
+                                 f"one step of the build, {name}, wall time, median")  # fmt: skip
         if skel:
             bench_results.figure(f"planning.new_map_{key}_wall_x_skeletonize", skel / r["build_ms"],
                                  "x", base, "skeletonize's wall time over ours")  # fmt: skip
@@ -269,6 +272,11 @@ def bench_small_change(results: dict) -> None:
         "planning.update_appear_cpu_ms", upd["update_appear_cpu_ms"], "ms", base_cpu
     )
     bench_results.figure("planning.update_go_cpu_ms", upd["update_go_cpu_ms"], "ms", base_cpu)
+    bench_results.figure("planning.update_changes", upd["update_changes"], "changes")
+    bench_results.figure("planning.update_patched", upd["update_patched"], "changes",
+                         label="patched in (the rest rebuilt)")  # fmt: skip
+    bench_results.figure("planning.update_blocked_paths", upd["update_blocked_paths"], "paths")
+    bench_results.figure("planning.update_invalid_paths", upd["update_invalid_paths"], "paths")
     # The baselines as figures of their own too, so the README can quote them.
     bench_results.figure("planning.rebuild_replan_ms", rebuild, "ms", label="full rebuild + replan")
     bench_results.figure("planning.rebuild_replan_cpu_ms", rebuild_cpu, "ms")

@@ -7,8 +7,8 @@ Nothing here costs a search over the whole grid or a table over all pairs of nod
 - Bridges: where two pieces of roadmap lie in the same free region but are not joined (the
   diagram of components is empty between two parts of the same wall).  When few pieces are
   apart, each first tries a straight clear segment to its region's largest piece (nearest cells
-  from a k-d tree, one line-of-sight batch).  The rest: breadth-first waves run out from every
-  piece but the largest of its region, one vectorised step per layer; where waves meet, the cells
+  from buckets, one line-of-sight batch).  The rest: breadth-first waves run out from every
+  piece but the largest of its region (compiled, kernels.waves); where waves meet, the cells
   back to each piece become an extra edge, and a piece's wave stops once it is joined.
 - Free pockets with no Voronoi cell at all get a node of their own.
 - Every edge as a short polyline (string-pulled once here, not at each query) whose length is the
@@ -365,10 +365,9 @@ class QueryIndex:
         if 0 < needed <= STRAIGHT_MAX_PIECES:
             # Few pieces apart (a corridor's axis that stops short of the room it opens into):
             # first try a straight, clear segment from each to its region's anchor, from the
-            # nearest pairs of cells (a k-d tree), where a wave would flood the gap layer by
-            # layer.
-            # Per anchor: one k-d tree of its cells, one query for all cells of the pieces that
-            # are to join it; each piece keeps its STRAIGHT_TRIES nearest pairs.
+            # nearest pairs of cells, where a wave would flood the gap layer by layer.
+            # Per anchor: its cells binned once (`_nearest`), one query for all cells of the
+            # pieces that are to join it; each piece keeps its STRAIGHT_TRIES nearest pairs.
             anchor_of = np.zeros(n_comp, dtype=np.int64)
             last = np.maximum.accumulate(np.where(first, np.arange(order.size), 0))
             anchor_of[order] = order[last]  # each piece's region's anchor
