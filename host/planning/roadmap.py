@@ -74,12 +74,18 @@ def build_roadmap(
 
     `side`, if given, is what the caller will compute next from the robot's free cells (a
     padded uint8 grid): on a large grid it starts on the worker thread as soon as those are
-    known, while the diagram and the graph are built here, and its future is `rm.side`.
+    known (a point robot's: at once; else after the transform), while the rest is built here,
+    and its future is `rm.side`.
     """
     t0 = time.perf_counter()
-    t = voronoi.Transform(voronoi.pad(free), required)
+    padded = voronoi.pad(free)
+    # A point robot's free cells are the map's: its side starts at once and is done on the
+    # worker while cv2 does the transform here (which drops the GIL).
+    pending = voronoi.submit(side, padded) if side is not None and required <= 0 else None
+    t = voronoi.Transform(padded, required)
     t1 = time.perf_counter()
-    pending = voronoi.submit(side, t.free) if side is not None else None
+    if side is not None and required > 0:
+        pending = voronoi.submit(side, t.free)
     skeleton, cells = voronoi.voronoi_cells(t)
     t2 = time.perf_counter()
     rm = _graph(skeleton, t.free.view(bool), t.clearance, required, cells)
