@@ -102,10 +102,10 @@ class Transform:
         if required > 0:
             self._exact(free_u8, float(required), parallel)
             return
-        # The obstacle side (components, blocked cells in raster order) does not depend on the
-        # transform: on the worker while cv2 (which drops the GIL) does the transform.
-        comp = scratch("comp", (h, w), np.int32)
-        side = _pool().submit(_point_side, free_u8, comp) if parallel else None
+        # The obstacle side (components, blocked cells in raster order) comes after the
+        # transform, here: on the worker beside it, cv2's 8-connected labelling (itself run on
+        # cv2's threads) slowed the transform down more than it saved (measured: 12 ms builds
+        # against 8 ms).
         labels = scratch("feat", (h, w), np.int32)
         dist, _ = cv2.distanceTransformWithLabels(
             free_u8, cv2.DIST_L2, 5, labels=labels, labelType=cv2.DIST_LABEL_PIXEL
@@ -114,7 +114,7 @@ class Transform:
         self.clearance = cv2.threshold(
             cv2.subtract(dist, 0.5, dst=dist), 0.0, 0.0, cv2.THRESH_TOZERO, dst=dist
         )[1]
-        self.comp, zeros = side.result() if side is not None else _point_side(free_u8, comp)
+        self.comp, zeros = _point_side(free_u8, scratch("comp", (h, w), np.int32))
         kernels.pixel_features(labels, zeros)
         self.feat = labels
         self.free = free_u8
