@@ -134,6 +134,7 @@ def bench_new_map(results: dict) -> None:
     # the figures are kept: holding on to the planners would make each build pay for fresh
     # pages, which a gateway replacing its planner does not.
     parts: dict[str, list[tuple[float, float, float, float, int]]] = {n: [] for n, _ in robots}
+    steps: dict[str, dict[str, list[float]]] = {n: {} for n, _ in robots}  # each build's steps
     ldt_t, exact_t, skel_t, skel_c = [], [], [], []
     for _ in range(BUILDS):
         for name, req in robots:
@@ -143,6 +144,8 @@ def bench_new_map(results: dict) -> None:
             parts[name].append(
                 (ms, cpu, p.roadmap.build_ms, p.index.build_ms, int(p.index.node_cell.size))
             )
+            for step, t in (p.roadmap.steps_ms | p.index.steps_ms).items():
+                steps[name].setdefault(step, []).append(t)
             del p
         ldt_t += times_ms(ldt_once, 1)
         exact_t += times_ms(exact_once, 1)
@@ -176,6 +179,9 @@ def bench_new_map(results: dict) -> None:
                  "skeletonize alone, CPU time")  # fmt: skip
         print(f"  {'Voronoi + graph':<44} {r['voronoi_graph_ms']:9.3f} ms;   query index "
               f"{r['query_index_ms']:.3f} ms")  # fmt: skip
+        r["steps_ms"] = {step: med(ts) for step, ts in steps[name].items()}
+        each = ", ".join(f"{step} {t:.2f}" for step, t in r["steps_ms"].items())
+        print(f"  steps (wall, median, ms): {each}")
         key = "point" if name == "point robot" else "robot"
         base = {"skeletonize_ms": skel, "skeletonize_cpu_ms": skel_cpu} if skel else {}
         bench_results.figure(
@@ -188,6 +194,9 @@ def bench_new_map(results: dict) -> None:
         bench_results.figure(f"planning.new_map_{key}_cpu_ms", r["build_cpu_ms"], "ms", base,
                              "the same in CPU time")  # fmt: skip
         bench_results.figure(f"planning.new_map_{key}_nodes", r["nodes"], "nodes")
+        for step, t in r["steps_ms"].items():
+            bench_results.figure(f"planning.new_map_{key}_step_{slug(step)}_ms", t, "ms", base,
+                                 f"one step of the build, {name}, wall time, median")  # fmt: skip
         if skel:
             bench_results.figure(f"planning.new_map_{key}_wall_x_skeletonize", skel / r["build_ms"],
                                  "x", base, "skeletonize's wall time over ours")  # fmt: skip
@@ -200,7 +209,7 @@ def bench_new_map(results: dict) -> None:
     line("new map, point robot", base, astar_ms, "one grid A* query, no build")
     # What no build can go below: the transforms it starts from (the ratio is < 1).
     line("new map, point robot", base, ldt, "labelled distance transform")
-    line(f"new map, robot {ROBOT:.2f} m", robot, ldt + exact, "labelled + exact transforms")
+    line(f"new map, robot {ROBOT:.2f} m", robot, exact, "exact distance transform")
     results["room_640x480"] = {
         "new_map": rows,
         "labelled_distance_transform_ms": ldt,
@@ -263,6 +272,11 @@ def bench_small_change(results: dict) -> None:
         "planning.update_appear_cpu_ms", upd["update_appear_cpu_ms"], "ms", base_cpu
     )
     bench_results.figure("planning.update_go_cpu_ms", upd["update_go_cpu_ms"], "ms", base_cpu)
+    bench_results.figure("planning.update_changes", upd["update_changes"], "changes")
+    bench_results.figure("planning.update_patched", upd["update_patched"], "changes",
+                         label="patched in (the rest rebuilt)")  # fmt: skip
+    bench_results.figure("planning.update_blocked_paths", upd["update_blocked_paths"], "paths")
+    bench_results.figure("planning.update_invalid_paths", upd["update_invalid_paths"], "paths")
     # The baselines as figures of their own too, so the README can quote them.
     bench_results.figure("planning.rebuild_replan_ms", rebuild, "ms", label="full rebuild + replan")
     bench_results.figure("planning.rebuild_replan_cpu_ms", rebuild_cpu, "ms")

@@ -7,8 +7,8 @@ Nothing here costs a search over the whole grid or a table over all pairs of nod
 - Bridges: where two pieces of roadmap lie in the same free region but are not joined (the
   diagram of components is empty between two parts of the same wall).  When few pieces are
   apart, each first tries a straight clear segment to its region's largest piece (nearest cells
-  from a k-d tree, one line-of-sight batch).  The rest: breadth-first waves run out from every
-  piece but the largest of its region, one vectorised step per layer; where waves meet, the cells
+  from buckets, one line-of-sight batch).  The rest: breadth-first waves run out from every
+  piece but the largest of its region (compiled, kernels.waves); where waves meet, the cells
   back to each piece become an extra edge, and a piece's wave stops once it is joined.
 - Free pockets with no Voronoi cell at all get a node of their own.
 - Every edge as a short polyline (string-pulled once here, not at each query) whose length is the
@@ -29,8 +29,6 @@ import cv2
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from . import kernels, voronoi
 from .roadmap import Roadmap
@@ -48,6 +46,8 @@ NODE = -2  # cell_edge of a node's own cell
 # the STRAIGHT_TRIES nearest pairs of cells each.
 STRAIGHT_MAX_PIECES = 16
 STRAIGHT_TRIES = 32
+# The straight tries' nearest cells are found in square buckets of this many cells a side.
+NEAREST_BUCKET = 16
 # A query point first looks this many cells around itself for the nearest roadmap cell.
 NEAR_CELLS = 48
 
@@ -60,7 +60,11 @@ class QueryIndex:
     def __init__(self, rm: Roadmap) -> None:
         t0 = time.perf_counter()
         self.rm = rm
-        self.sight = Sight(rm.free)
+        # The grid passes (free regions, line-of-sight tables): started by build_roadmap on the
+        # worker when the planner asked for them (`grid_side`), else done here.
+        pending, rm.side = rm.side, None
+        n_reg, reg, self.sight = pending.result() if pending is not None else grid_side(rm.free)
+        steps = {"regions, sight (wait)": (time.perf_counter() - t0) * 1e3}
         w = rm.width
         self.w = w
         size = rm.free.size
@@ -76,10 +80,6 @@ class QueryIndex:
         self._stamp = 0
         self._work: dict[str, np.ndarray] = {}
 
-        # Free regions (4-connected: a diagonal step needs both cells beside it free).
-        n_reg, reg = cv2.connectedComponents(
-            rm.free.view(np.uint8), connectivity=4, ltype=cv2.CV_32S
-        )
         self.region = reg.ravel()
         node_cell = rm.node_cell.tolist()
         cell_node = dict(rm.cell_node)
@@ -104,7 +104,11 @@ class QueryIndex:
         dense = _Flat(flat, starts)
         self._mend(dense)
         edge_u, edge_v = rm.edge_u.tolist(), rm.edge_v.tolist()
+        t1 = time.perf_counter()
         bridges = self._bridges(n_nodes, edge_u, edge_v, dense)
+        t2 = time.perf_counter()
+        steps["cell tables, pockets, polylines"] = (t1 - t0) * 1e3 - steps["regions, sight (wait)"]
+        steps["bridges"] = (t2 - t1) * 1e3
         if bridges:
             clusters = np.zeros(size, dtype=bool)
             clusters[np.fromiter(cell_node.keys(), dtype=np.int64, count=len(cell_node))] = True
@@ -124,9 +128,16 @@ class QueryIndex:
         # Where each chain cell sits in its edge's dense polyline (mending may insert cells).
         self.dense_pos = np.zeros(size, dtype=np.int32)
         self._place(0)
+        t3 = time.perf_counter()
         self.poly, self.poly_pos, self.poly_cum = self._simplify(dense)
         self.edge_length = self.poly_cum.flat[self.poly_cum.starts[1:] - 1]
+        t4 = time.perf_counter()
         self._node_graph()
+        t5 = time.perf_counter()
+        steps["bridges"] += (t3 - t2) * 1e3  # and their cells placed
+        steps["simplify"] = (t4 - t3) * 1e3
+        steps["node graph"] = (t5 - t4) * 1e3
+        self.steps_ms = steps  # the build's steps (wall time), for the bench
         self.clearance_exact = math.inf  # cells: clearance below this is exact (patch.py)
         self.patches = 0
         self.patch_ms = 0.0
@@ -303,8 +314,9 @@ class QueryIndex:
         rm = self.rm
         if n_nodes == 0:
             return []
-        adj = csr_matrix((np.ones(len(edge_u)), (edge_u, edge_v)), shape=(n_nodes, n_nodes))
-        n_comp, node_comp = connected_components(adj, directed=False)
+        node_comp = np.empty(n_nodes, dtype=np.int64)
+        n_comp = kernels.components(n_nodes, np.asarray(edge_u, dtype=np.int64),
+                                    np.asarray(edge_v, dtype=np.int64), node_comp)  # fmt: skip
         if n_comp <= 1:
             return []
         comp_region = np.zeros(n_comp, dtype=np.int64)
@@ -353,10 +365,9 @@ class QueryIndex:
         if 0 < needed <= STRAIGHT_MAX_PIECES:
             # Few pieces apart (a corridor's axis that stops short of the room it opens into):
             # first try a straight, clear segment from each to its region's anchor, from the
-            # nearest pairs of cells (a k-d tree), where a wave would flood the gap layer by
-            # layer.
-            # Per anchor: one k-d tree of its cells, one query for all cells of the pieces that
-            # are to join it; each piece keeps its STRAIGHT_TRIES nearest pairs.
+            # nearest pairs of cells, where a wave would flood the gap layer by layer.
+            # Per anchor: its cells binned once (`_nearest`), one query for all cells of the
+            # pieces that are to join it; each piece keeps its STRAIGHT_TRIES nearest pairs.
             anchor_of = np.zeros(n_comp, dtype=np.int64)
             last = np.maximum.accumulate(np.where(first, np.arange(order.size), 0))
             anchor_of[order] = order[last]  # each piece's region's anchor
@@ -367,7 +378,7 @@ class QueryIndex:
                 theirs = seeds[seed_comp == anchor]
                 pick = joining & (seed_anchor == anchor)
                 mine, mine_comp = seeds[pick], seed_comp[pick]
-                dist, at = cKDTree(self.points(theirs)).query(self.points(mine))
+                dist, at = _nearest(theirs, mine, w)
                 by = np.lexsort((dist, mine_comp))
                 comp_sorted = mine_comp[by]
                 starts_c = np.flatnonzero(np.r_[True, comp_sorted[1:] != comp_sorted[:-1]])
@@ -396,40 +407,41 @@ class QueryIndex:
         # Read only where comp says a wave has been: no fill needed.
         par = voronoi.scratch("bridge_par", (size,), np.int32)
         par[seeds] = -1
+        when = voronoi.scratch("bridge_when", (size,), np.int32)
+        when[seeds] = 0
+        cur = voronoi.scratch("bridge_cur", (size,), np.int64)
+        nxt = voronoi.scratch("bridge_nxt", (size,), np.int64)
         frontier = seeds[~anchored[seed_comp]]
-        while frontier.size and needed:
+        nf = frontier.size
+        cur[:nf] = frontier
+        layer = 0
+        while nf and needed:
+            # The waves run compiled up to the next layer where two of them meet.
+            root = np.array([find(c) for c in range(n_comp)], dtype=np.int32)
+            nf, layer, src_m, nb_m = kernels.waves(free, offs, comp, root, par, when, cur, nf,
+                                                   nxt, layer)  # fmt: skip
+            if src_m.size == 0:
+                break
             merged = False
-            nb = (frontier[:, None] + offs).ravel()
-            ok = free[nb]
-            src, nb = np.repeat(frontier, 4)[ok], nb[ok]
-            a, b = comp[src], comp[nb]
-            new = b < 0
-            nbn, srcn = nb[new], src[new]
-            comp[nbn] = a[new]  # repeated cells: the last write wins in both arrays alike
-            par[nbn] = srcn
-            # Meetings: a cell another piece's wave had, or one two waves reached at once (the
-            # last write won it; the loser meets the winner there, else it might never move).
-            b = comp[nb]
-            meet = b != a
-            if meet.any():
-                src_m, nb_m, a, b = src[meet], nb[meet], a[meet], b[meet]
-                pair = np.minimum(a, b) * n_comp + np.maximum(a, b)
-                _, keep = np.unique(pair, return_index=True)  # one link per pair of pieces
-                for k in keep.tolist():
-                    i, j = int(src_m[k]), int(nb_m[k])
-                    ca, cb = find(int(comp[i])), find(int(comp[j]))
-                    if ca == cb:
-                        continue
-                    parent[ca] = cb
-                    anchored[cb] |= anchored[ca]
-                    merged = True
-                    needed -= 1
-                    link(_climb(par, i)[::-1] + _climb(par, j))  # piece ... i, j ... piece
-                if merged:  # waves of pieces now joined to their anchor stop
-                    anchored = settle()
-            frontier = nbn[par[nbn] == srcn]  # each new cell once
-            if merged:
+            a, b = comp[src_m], comp[nb_m]
+            pair = np.minimum(a, b) * n_comp + np.maximum(a, b)
+            _, keep = np.unique(pair, return_index=True)  # one link per pair of pieces
+            for k in keep.tolist():
+                i, j = int(src_m[k]), int(nb_m[k])
+                ca, cb = find(int(comp[i])), find(int(comp[j]))
+                if ca == cb:
+                    continue
+                parent[ca] = cb
+                anchored[cb] |= anchored[ca]
+                merged = True
+                needed -= 1
+                link(_climb(par, i)[::-1] + _climb(par, j))  # piece ... i, j ... piece
+            frontier = nxt[:nf]
+            if merged:  # waves of pieces now joined to their anchor stop
+                anchored = settle()
                 frontier = frontier[~anchored[comp[frontier]]]
+            nf = frontier.size
+            cur[:nf] = frontier
         return out
 
     def _to_node(self, cell, dense: _Flat, edge_u, edge_v) -> tuple[int, list[int]]:
@@ -512,25 +524,7 @@ class QueryIndex:
             straight[1:-1] = d[:-1] == d[1:]
         keep = np.flatnonzero(~straight | pinned)
         dirty = ~pinned[keep]
-        for _ in range(64):
-            removed = False
-            for parity in (1, 2):
-                inner = np.arange(parity, keep.size - 1, 2)
-                inner = inner[dirty[inner]]
-                if inner.size == 0:
-                    continue
-                vis = self.sight.visible(pts[keep[inner - 1]], pts[keep[inner + 1]])
-                dirty[inner] = False
-                gone = inner[vis]
-                if gone.size:
-                    dirty[gone - 1] = True
-                    dirty[gone + 1] = True
-                    dirty &= ~pinned[keep]
-                    keep = np.delete(keep, gone)
-                    dirty = np.delete(dirty, gone)
-                    removed = True
-            if not removed:
-                break
+        keep = keep[: kernels.simplify(*self.sight.args, pts, pinned, keep, dirty, 64)]
         edge_of = np.repeat(np.arange(n_edges), np.diff(starts))[keep]
         bounds = np.searchsorted(edge_of, np.arange(n_edges + 1))
         poly = pts[keep]
@@ -541,6 +535,26 @@ class QueryIndex:
         cum = np.cumsum(seg)
         cum -= np.repeat(cum[bounds[:-1]], np.diff(bounds))
         return _Flat(poly, bounds), _Flat(keep - starts[edge_of], bounds), _Flat(cum, bounds)
+
+
+def _nearest(cells: np.ndarray, query: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """(distance, index) of the nearest of `cells` to each of `query` (flat cells of a grid w
+    wide; ties: the lowest index), compiled (kernels.nearest_cells)."""
+    ty, tx = np.divmod(cells, w)
+    qy, qx = np.divmod(query, w)
+    at = np.empty(query.size, dtype=np.int64)
+    dist = np.empty(query.size)
+    kernels.nearest_cells(tx, ty, qx, qy, NEAREST_BUCKET, at, dist)
+    return dist, at
+
+
+def grid_side(free: np.ndarray) -> tuple[int, np.ndarray, Sight]:
+    """What a query index needs from the robot's free grid (padded, bool or uint8) alone: its
+    free regions (4-connected: a diagonal step needs both cells beside it free) and the
+    line-of-sight tables."""
+    free_u8 = free.view(np.uint8)
+    n_reg, reg = cv2.connectedComponents(free_u8, connectivity=4, ltype=cv2.CV_32S)
+    return n_reg, reg, Sight(free_u8)
 
 
 class _Flat:
@@ -652,7 +666,11 @@ def _climb(par: np.ndarray, cell: int) -> list[int]:
 def _pocket_cells(rm: Roadmap, reg: np.ndarray, n_reg: int) -> list[int]:
     """The most open cell of every free region that holds no Voronoi cell."""
     has = np.zeros(n_reg, dtype=bool)
-    has[reg[rm.skeleton]] = True
+    # The diagram's cells are its chains' and its node clusters' (the walk lays out all of
+    # them): two short lists, not a pass over the grid.
+    flat = reg.ravel()
+    has[flat[rm.chain]] = True
+    has[flat[np.fromiter(rm.cell_node, dtype=np.int64, count=len(rm.cell_node))]] = True
     has[0] = True  # label 0 is the blocked cells
     pockets = np.flatnonzero(~has)
     if pockets.size == 0:

@@ -240,6 +240,445 @@ def dijkstra(indptr, indices, data, source, targets, tgt_cost, limit, node_xy, g
             heap_f[i], heap_v[i] = nf, u
 
 
+# -- a new map's grid passes ---------------------------------------------------------------------
+
+_FAR = 1 << 28  # "no blocked cell in this column": farther than any grid
+
+
+@njit(cache=True, nogil=True)
+def edt_columns(free, near_row):  # pragma: no cover - compiled
+    """First pass of the exact Euclidean distance transform: for every cell, the row of the
+    nearest blocked cell in its own column (+-_FAR when the column has none).  Two scans in
+    raster order (down, then up), so every access is contiguous."""
+    h, w = free.shape
+    last = np.full(w, -_FAR, dtype=np.int32)
+    for y in range(h):
+        for x in range(w):
+            if free[y, x] == 0:
+                last[x] = y
+            near_row[y, x] = last[x]
+    last[:] = _FAR
+    for y in range(h - 1, -1, -1):
+        for x in range(w):
+            if free[y, x] == 0:
+                last[x] = y
+            if last[x] - y < y - near_row[y, x]:
+                near_row[y, x] = last[x]
+
+
+@njit(cache=True, nogil=True)
+def edt_rows(near_row, required, clearance, feat, cfree, y0, y1):  # pragma: no cover - compiled
+    """Second pass, rows y0..y1-1: the lower envelope of the columns' parabolas along each row
+    (Felzenszwalb and Huttenlocher), which gives every cell its nearest blocked cell exactly.
+
+    Out: clearance = max(distance - 0.5, 0) (cells from the obstacle's edge, float32), feat =
+    the nearest blocked cell (flat index; a blocked cell is its own), and cfree = 1 where
+    clearance >= required (the robot fits), else 0.  Rows are independent, so two threads can
+    share a grid."""
+    h, w = near_row.shape
+    vx = np.empty(w, dtype=np.int64)  # the envelope's parabolas: their columns...
+    vf = np.empty(w, dtype=np.float64)  # ...their squared distance at column 0 plus x^2
+    z = np.empty(w + 1, dtype=np.float64)  # where each parabola starts to be the lowest
+    for y in range(y0, y1):
+        k = -1
+        for x in range(w):
+            dy = y - near_row[y, x]
+            if dy > h or dy < -h:
+                continue  # no blocked cell in this column
+            f = float(dy * dy + x * x)
+            s = -np.inf
+            while k >= 0:
+                s = (f - vf[k]) / (2.0 * (x - vx[k]))
+                if s > z[k]:
+                    break
+                k -= 1
+                s = -np.inf
+            k += 1
+            vx[k] = x
+            vf[k] = f
+            z[k] = s
+        if k < 0:  # nothing blocked anywhere (a padded grid always has its border)
+            for x in range(w):
+                clearance[y, x] = np.float32(np.inf)
+                feat[y, x] = -1
+                cfree[y, x] = 1
+            continue
+        z[k + 1] = np.inf
+        j = 0
+        for x in range(w):
+            while z[j + 1] < x:
+                j += 1
+            c = vx[j]
+            d = np.sqrt(np.float32(vf[j] - 2.0 * x * c + x * x)) - np.float32(0.5)
+            d = max(d, np.float32(0.0))
+            clearance[y, x] = d
+            feat[y, x] = near_row[y, c] * w + c
+            cfree[y, x] = 1 if d >= required else 0
+
+
+@njit(cache=True, nogil=True)
+def pixel_features(labels, zeros):  # pragma: no cover - compiled
+    """In place: cv2's pixel labels (label k: the k-th blocked cell in raster order, from 1)
+    to the flat index of that cell."""
+    lb = labels.ravel()
+    for c in range(lb.size):
+        lb[c] = zeros[lb[c] - 1]
+
+
+@njit(cache=True, nogil=True)
+def voronoi_cells(  # pragma: no cover - compiled
+    free, comp, clearance, feat, far_ratio, far_slack, near, mark, out
+):
+    """`voronoi.voronoi_cells` in two passes over a padded grid (its border blocked); returns how
+    many cells went to out.
+
+    A cell's nearest obstacle component (first pass, into near) is comp at its nearest blocked
+    cell (feat), or its own for a blocked cell.  A free cell is marked when a 4-neighbour's
+    component differs (for a pair with a blocked first cell, the second cell), else when it is
+    a same-component ridge: a local maximum of the clearance across its row or column (strict
+    on the left/upper side) whose nearest blocked cell and a same-component neighbour's are far
+    apart, or a one-cell passage.  Marks reach a cell only from itself and from the cells before
+    it (left, above), so by the time the second pass is at a cell its mark is final: out gets
+    the cells in raster order.  Free cells are never on the border, so their neighbours are
+    all in the grid; a pair across a row's end is two border cells."""
+    h, w = free.shape
+    fl, cl, ft, cp = free.ravel(), clearance.ravel(), feat.ravel(), comp.ravel()
+    nr, mk = near.ravel(), mark.ravel()
+    size = fl.size
+    for c in range(size):
+        nr[c] = cp[c] if fl[c] == 0 else cp[ft[c]]
+    mk[:] = 0
+    n = 0
+    for c in range(size - w):
+        kc = nr[c]
+        right = nr[c + 1] != kc
+        down = nr[c + w] != kc
+        if fl[c] == 0:
+            if right and fl[c + 1]:
+                mk[c + 1] = 1
+            if down and fl[c + w]:
+                mk[c + w] = 1
+            continue
+        if right or down or mk[c]:
+            mk[c] = 1
+            out[n] = c
+            n += 1
+            continue
+        dc = cl[c]
+        if not ((dc > cl[c - 1] and dc >= cl[c + 1]) or (dc > cl[c - w] and dc >= cl[c + w])):
+            continue
+        # A one-cell-wide passage is its own medial axis (its walls' nearest points are too
+        # close for the test below).
+        hit = (fl[c - 1] == 0 and fl[c + 1] == 0) or (fl[c - w] == 0 and fl[c + w] == 0)
+        if not hit:
+            zc = ft[c]
+            zx, zy = zc % w, zc // w
+            for nb in (c + 1, c - 1, c + w, c - w):
+                if nr[nb] != kc:
+                    continue  # across components is the boundaries' job
+                zn = ft[nb]
+                reach = far_ratio * (max(dc, cl[nb]) + 0.5) + far_slack
+                ex, ey = zx - zn % w, zy - zn // w
+                if ex * ex + ey * ey > reach * reach:
+                    hit = True
+                    break
+        if hit:
+            mk[c] = 1
+            out[n] = c
+            n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def sight_table(free, table):  # pragma: no cover - compiled
+    """`Sight`'s prefix sums of blocked cells in one pass: per row (h rows of w + 1, first) and
+    per column (w columns of h + 1, after them), each starting at 0."""
+    h, w = free.shape
+    n_rows = h * (w + 1)
+    col = np.zeros(w, dtype=np.int32)  # running column sums, written out strided
+    for x in range(w):
+        table[n_rows + x * (h + 1)] = 0
+    for y in range(h):
+        r = y * (w + 1)
+        acc = 0
+        table[r] = 0
+        for x in range(w):
+            b = 1 if free[y, x] == 0 else 0
+            acc += b
+            table[r + x + 1] = acc
+            col[x] += b
+            table[n_rows + x * (h + 1) + y + 1] = col[x]
+
+
+@njit(cache=True, nogil=True)
+def waves(free, offs, comp, root, par, when, cur, nf, nxt, layer):  # pragma: no cover - compiled
+    """The bridges' breadth-first waves (`QueryIndex._bridges`), layer after layer, until a
+    layer where two pieces' waves meet or no wave moves; returns (next frontier size, the layer
+    reached, the meetings' cells on each side).
+
+    One layer is what the vectorised version did with whole arrays: every move from a
+    frontier cell (cur[:nf], in order) to a free cell no wave had before this layer claims it
+    for the frontier cell's piece (comp) with that cell as its way back (par; when two claim a
+    cell, the last wins); then every such move whose far cell is another piece's, the
+    claimed ones included, is a meeting; the next frontier (into nxt) is each claimed cell
+    once, from its winning claim.  when[c] is the layer a cell was claimed in.  Meetings of
+    pieces already joined (the same root) do not count: nothing is done with them."""
+    nm = 0
+    while nf > 0:
+        layer += 1
+        for i in range(nf):
+            src = cur[i]
+            a = comp[src]
+            for k in range(offs.size):
+                nb = src + offs[k]
+                if free[nb] and (comp[nb] < 0 or when[nb] == layer):
+                    comp[nb] = a
+                    par[nb] = src
+                    when[nb] = layer
+        n_next = 0
+        for i in range(nf):
+            src = cur[i]
+            a = comp[src]
+            for k in range(offs.size):
+                nb = src + offs[k]
+                if not free[nb]:
+                    continue
+                b = comp[nb]
+                if b != a:
+                    if root[b] != root[a]:
+                        nm += 1
+                elif when[nb] == layer and par[nb] == src:
+                    nxt[n_next] = nb
+                    n_next += 1
+        if nm > 0:
+            src_m = np.empty(nm, dtype=np.int64)
+            nb_m = np.empty(nm, dtype=np.int64)
+            m = 0
+            for i in range(nf):
+                src = cur[i]
+                a = comp[src]
+                for k in range(offs.size):
+                    nb = src + offs[k]
+                    if free[nb] and comp[nb] != a and root[comp[nb]] != root[a]:
+                        src_m[m] = src
+                        nb_m[m] = nb
+                        m += 1
+            return n_next, layer, src_m, nb_m
+        for i in range(n_next):
+            cur[i] = nxt[i]
+        nf = n_next
+    return 0, layer, np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
+
+
+@njit(cache=True, nogil=True)
+def corner_cells(sf, ff, idx, w, out):  # pragma: no cover - compiled
+    """`roadmap._repair_corners`' cells to add (into out; returns how many): where the diagram
+    steps diagonally down past a blocked cell, the free cell on the other side.  Read from the
+    diagram as it was: nothing added here is seen by a later cell."""
+    n = 0
+    for i in range(idx.size):
+        c = idx[i]
+        for off_c in (1, -1):
+            o1, o2 = c + w, c + off_c
+            f1, f2 = ff[o1], ff[o2]
+            if sf[c + w + off_c] and not sf[o1] and not sf[o2] and f1 != f2:
+                out[n] = o1 if f1 else o2
+                n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def neighbour_table(sf, ff, idx, offs, sides, pos, nbr):  # pragma: no cover - compiled
+    """`roadmap._neighbours`: nbr[i, k] = the m-adjacent diagram neighbour of idx[i] in step k
+    (its index in idx), or -1.  A diagonal step (sides[k] != 0) needs both cells beside it free
+    and neither of them in the diagram.  pos is grid-sized scratch."""
+    for i in range(idx.size):
+        pos[idx[i]] = i
+    for i in range(idx.size):
+        c = idx[i]
+        for k in range(offs.size):
+            nb = c + offs[k]
+            ok = sf[nb]
+            if ok and sides[k, 0] != 0:
+                o1, o2 = c + sides[k, 0], c + sides[k, 1]
+                ok = not sf[o1] and not sf[o2] and ff[o1] and ff[o2]
+            nbr[i, k] = pos[nb] if ok else -1
+
+
+@njit(cache=True, nogil=True)
+def chain_walk(nbr, same, roots, walk, head):  # pragma: no cover - compiled
+    """`roadmap._walk`'s depth-first walk (scipy's depth_first_order from the first virtual
+    cell, preorder, each cell's links in order) over the links of nbr where same, with virtual
+    cells n + k linked to roots[k] and to n + k + 1.  The real cells walked go to walk, head[j]
+    = the walk came to walk[j] from a virtual cell; returns how many."""
+    n = nbr.shape[0]
+    m = roots.size
+    seen = np.zeros(n + m, dtype=np.bool_)
+    stack = np.empty(n + m, dtype=np.int64)
+    at = np.zeros(n + m, dtype=np.int64)  # where each stacked cell's scan of its links resumes
+    top = 0
+    stack[0] = n
+    seen[n] = True
+    count = 0
+    while top >= 0:
+        v = stack[top]
+        nxt = -1
+        if v < n:
+            while at[v] < nbr.shape[1]:
+                k = at[v]
+                at[v] += 1
+                if same[v, k] and not seen[nbr[v, k]]:
+                    nxt = nbr[v, k]
+                    break
+        else:
+            while at[v] < 2:
+                k = at[v]
+                at[v] += 1
+                u = roots[v - n] if k == 0 else v + 1
+                if u < n + m and not seen[u]:
+                    nxt = u
+                    break
+        if nxt < 0:
+            top -= 1
+            continue
+        seen[nxt] = True
+        if nxt < n:
+            walk[count] = nxt
+            head[count] = v >= n
+            count += 1
+        top += 1
+        stack[top] = nxt
+    return count
+
+
+@njit(cache=True, nogil=True)
+def components(n, u, v, label):  # pragma: no cover - compiled
+    """Connected components of the undirected graph on n nodes with edges u[i]-v[i]: label[x]
+    = its component, numbered by each one's lowest node (as scipy's connected_components);
+    returns how many."""
+    parent = np.arange(n)
+    for i in range(u.size):
+        a, b = u[i], v[i]
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a != b:
+            if a < b:
+                parent[b] = a
+            else:
+                parent[a] = b
+    k = 0
+    for x in range(n):
+        r = x
+        while parent[r] != r:
+            r = parent[r]
+        parent[x] = r
+        if r == x:
+            label[x] = k
+            k += 1
+        else:
+            label[x] = label[r]
+    return k
+
+
+@njit(cache=True, nogil=True)
+def simplify(  # pragma: no cover - compiled
+    table, base1, stride0, stride1, pts, pinned, keep, dirty, rounds
+):
+    """`QueryIndex._simplify`'s prune, in place: rounds of odd, then even vertices of keep[:m]
+    (indices into pts), each dropped when its two neighbours see each other; only vertices
+    marked dirty are checked (a neighbour went since they were last), never pinned ones.  In
+    one parity no two checked vertices are neighbours, so checking them one after another sees
+    what the batch did.  Returns how many vertices are kept."""
+    m = keep.size
+    gone = np.zeros(m, dtype=np.bool_)
+    for _ in range(rounds):
+        removed = False
+        for parity in (1, 2):
+            any_gone = False
+            for i in range(parity, m - 1, 2):
+                if not dirty[i]:
+                    continue
+                dirty[i] = False
+                a, b = keep[i - 1], keep[i + 1]
+                if clear(table, base1, stride0, stride1, pts[a, 0], pts[a, 1], pts[b, 0],
+                         pts[b, 1]):  # fmt: skip
+                    gone[i] = True
+                    any_gone = True
+            if not any_gone:
+                continue
+            for i in range(parity, m - 1, 2):
+                if gone[i]:
+                    dirty[i - 1] = True
+                    dirty[i + 1] = True
+            j = 0
+            for i in range(m):
+                if gone[i]:
+                    gone[i] = False
+                    continue
+                keep[j] = keep[i]
+                dirty[j] = dirty[i] and not pinned[keep[i]]
+                j += 1
+            m = j
+            removed = True
+        if not removed:
+            break
+    return m
+
+
+@njit(cache=True, nogil=True)
+def nearest_cells(tx, ty, qx, qy, bucket, at, dist):  # pragma: no cover - compiled
+    """For each query cell (qx, qy), the nearest of the cells (tx, ty): at = its index (the
+    lowest of equally near ones), dist = the distance.  The cells are binned in square buckets
+    of `bucket` cells; a query looks at rings of buckets round its own until no farther ring
+    can hold anything nearer."""
+    n = tx.size
+    x0, y0 = tx.min(), ty.min()
+    nbx = (tx.max() - x0) // bucket + 1
+    nby = (ty.max() - y0) // bucket + 1
+    start = np.zeros(nbx * nby + 1, dtype=np.int64)
+    for i in range(n):
+        start[((ty[i] - y0) // bucket) * nbx + (tx[i] - x0) // bucket + 1] += 1
+    for b in range(nbx * nby):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):  # in index order: each bucket's cells ascending
+        b = ((ty[i] - y0) // bucket) * nbx + (tx[i] - x0) // bucket
+        order[fill[b]] = i
+        fill[b] += 1
+    for q in range(qx.size):
+        x, y = qx[q], qy[q]
+        bx = min(max((x - x0) // bucket, 0), nbx - 1)
+        by = min(max((y - y0) // bucket, 0), nby - 1)
+        best, best_i = np.int64(1) << 62, -1
+        r = 0
+        while True:
+            for j in range(max(by - r, 0), min(by + r, nby - 1) + 1):
+                edge = j == by - r or j == by + r
+                step = 1 if edge else 2 * r
+                i = bx - r
+                while i <= bx + r:
+                    if 0 <= i < nbx:
+                        b = j * nbx + i
+                        for k in range(start[b], start[b + 1]):
+                            c = order[k]
+                            dx, dy = tx[c] - x, ty[c] - y
+                            d2 = dx * dx + dy * dy
+                            if d2 < best or (d2 == best and c < best_i):
+                                best, best_i = d2, c
+                    i += step if step > 0 else 1
+            # Everything in the next ring is at least r buckets away.
+            if (best_i >= 0 and best < (r * bucket) ** 2) or (r > nbx and r > nby):
+                break
+            r += 1
+        at[q] = best_i
+        dist[q] = math.sqrt(best)
+
+
 def warm_up() -> None:
     """Load (or compile, on a cold cache) every kernel, with the types the planner passes: a
     few seconds once, not in a query."""
@@ -262,3 +701,20 @@ def warm_up() -> None:
     tgt = np.array([1], dtype=np.int64)
     dijkstra(indptr, np.array([1], dtype=np.int32), one, 0, tgt, one, np.inf, np.zeros((1, 2)),
              two, two.copy(), np.zeros(2, dtype=np.int32))  # fmt: skip
+    # A new map's passes, with the types a build passes: a small room built for a point robot
+    # and for one that needs clearance, one query on each, and the bridges' waves and nearest
+    # cells (which only some maps need).
+    from .planner import GridPlanner  # here: the planner imports this module
+
+    room = np.ones((24, 40), dtype=bool)
+    room[:, 19:21] = False
+    room[10:14, 19:21] = True  # a doorway
+    room[4:8, 5:9] = False
+    for need in (0.0, 1.5):
+        GridPlanner(room, need).plan((2, 2), (37, 21))
+    cells = np.zeros(9, dtype=np.int32)
+    at = np.zeros(9, dtype=np.int64)
+    waves(free, moves[:, 0].copy(), cells.copy(), np.zeros(1, dtype=np.int32), cells.copy(),
+          cells.copy(), at, 0, at.copy(), 0)  # fmt: skip
+    xy = np.zeros(1, dtype=np.int64)
+    nearest_cells(xy, xy, xy, xy, 16, xy.copy(), np.zeros(1))

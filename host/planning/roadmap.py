@@ -14,14 +14,16 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from typing import Any
 
-import cv2
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, depth_first_order
+from scipy.sparse.csgraph import connected_components
 
-from . import voronoi
+from . import kernels, voronoi
 
 SQRT2 = math.sqrt(2.0)
 
@@ -46,6 +48,9 @@ class Roadmap:
     edge_v_cell: np.ndarray  # (E,) the node cell the chain arrives at
     cell_node: dict[int, int]  # every node-cluster cell -> its node
     build_ms: float
+    # The caller's own grid passes (`build_roadmap`'s `side`), under way on the worker.
+    side: Future[Any] | None = field(default=None, repr=False)
+    steps_ms: dict[str, float] = field(default_factory=dict)  # the build's steps (wall time)
 
     @property
     def width(self) -> int:
@@ -58,29 +63,37 @@ class Roadmap:
         return np.stack([cells % w - 0.5, cells // w - 0.5], axis=-1).astype(float)
 
 
-def build_roadmap(free: np.ndarray, required: float = 0.0) -> Roadmap:
+def build_roadmap(
+    free: np.ndarray, required: float = 0.0, side: Callable[[np.ndarray], Any] | None = None
+) -> Roadmap:
     """Roadmap of a bool grid (True = free) for a robot needing `required` cells of clearance.
 
     With `required` = 0 the robot is a point and any free cell will do.  Otherwise obstacles are
     grown first, so two obstacles closer than the robot's width become one component and the
     Voronoi edge between them (a gap the robot can't pass) disappears by itself.
+
+    `side`, if given, is what the caller will compute next from the robot's free cells (a
+    padded uint8 grid): on a large grid it starts on the worker thread as soon as those are
+    known (a point robot's: at once; else after the transform), while the rest is built here,
+    and its future is `rm.side`.
     """
     t0 = time.perf_counter()
     padded = voronoi.pad(free)
-    if required > 0:
-        dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-        clearance = np.maximum(dist - 0.5, 0.0)
-        cfree = (clearance >= required).astype(np.uint8)
-        skeleton, _ = voronoi.voronoi_mask(cfree)
-    else:
-        cfree = padded
-        skeleton, dist = voronoi.voronoi_mask(cfree)
-        # in place, one pass: dist is ours and only the clearance is kept
-        clearance = cv2.threshold(
-            cv2.subtract(dist, 0.5, dst=dist), 0.0, 0.0, cv2.THRESH_TOZERO, dst=dist
-        )[1]
-    rm = _graph(skeleton, cfree.view(bool), clearance, required)
-    rm.build_ms = (time.perf_counter() - t0) * 1e3
+    # A point robot's free cells are the map's: its side starts at once and is done on the
+    # worker while cv2 does the transform here (which drops the GIL).
+    pending = voronoi.submit(side, padded) if side is not None and required <= 0 else None
+    t = voronoi.Transform(padded, required)
+    t1 = time.perf_counter()
+    if side is not None and required > 0:
+        pending = voronoi.submit(side, t.free)
+    skeleton, cells = voronoi.voronoi_cells(t)
+    t2 = time.perf_counter()
+    rm = _graph(skeleton, t.free.view(bool), t.clearance, required, cells)
+    rm.side = pending
+    t3 = time.perf_counter()
+    rm.build_ms = (t3 - t0) * 1e3
+    rm.steps_ms = {"transform": (t1 - t0) * 1e3, "diagram": (t2 - t1) * 1e3,
+                   "graph": (t3 - t2) * 1e3}  # fmt: skip
     return rm
 
 
@@ -90,14 +103,9 @@ def _repair_corners(skel: np.ndarray, free: np.ndarray, idx: np.ndarray, w: int)
     The step itself would cut the blocked cell's corner; the cell added makes it two straight
     steps.  Where both side cells are blocked the wall really is closed there and no link is made.
     """
-    sf, ff = skel.ravel(), free.ravel()
-    added = []
-    for off_r, off_c in ((w, 1), (w, -1)):
-        o1, o2 = idx + off_r, idx + off_c
-        f1, f2 = ff[o1], ff[o2]
-        need = sf[idx + off_r + off_c] & ~sf[o1] & ~sf[o2] & (f1 ^ f2)
-        added += [o1[need & f1], o2[need & f2]]
-    extra = np.concatenate(added)
+    sf = skel.ravel()
+    extra = np.empty(2 * idx.size, dtype=np.int64)
+    extra = extra[: kernels.corner_cells(sf, free.ravel(), idx, w, extra)]
     if extra.size == 0:
         return idx
     sf[extra] = True
@@ -110,35 +118,19 @@ _STEPS = ((0, 1), (1, 0), (0, -1), (-1, 0), (1, 1), (1, -1), (-1, -1), (-1, 1))
 _STEP_LEN = np.array([1.0] * 4 + [SQRT2] * 4)
 
 
-def _cells(skel: np.ndarray) -> np.ndarray:
-    """Flat indices of the Voronoi cells, ascending (findNonZero: raster order, and faster)."""
-    pts = cv2.findNonZero(skel.view(np.uint8))
-    if pts is None:
-        return np.zeros(0, dtype=np.int64)
-    pts = pts.reshape(-1, 2).astype(np.int64)
-    return pts[:, 1] * skel.shape[1] + pts[:, 0]
-
-
 def _neighbours(skel: np.ndarray, free: np.ndarray, idx: np.ndarray, w: int) -> np.ndarray:
     """(n, 8) table: the m-adjacent Voronoi neighbour of each cell in each step, or -1.
 
     Values index `idx`.  The table is symmetric (b is a's neighbour iff a is b's), and row-major
     order of its valid entries is already a CSR adjacency: no sorting anywhere.
     """
-    sf, ff = skel.ravel(), free.ravel()
-    pos = voronoi.scratch("pos", sf.shape, np.int32)  # read only where sf is True, so no fill
-    pos[idx] = np.arange(idx.size, dtype=np.int32)
-    # Built one step at a time as rows of an (8, n) array (whole-row writes, no masked column
-    # stores, which numpy does slowly), then turned into the (n, 8) table.
-    by_step = np.empty((8, idx.size), dtype=np.int32)
-    for k, (dr, dc) in enumerate(_STEPS):
-        nb = idx + (dr * w + dc)
-        ok = sf[nb]  # in range: Voronoi cells are free, never on the blocked border
-        if dr and dc:  # diagonal: only past two free cells, neither of them in the diagram
-            o1, o2 = idx + dr * w, idx + dc
-            ok &= ~sf[o1] & ~sf[o2] & ff[o1] & ff[o2]
-        np.copyto(by_step[k], np.where(ok, pos[nb], -1))  # pos[nb] is garbage where not ok
-    return np.ascontiguousarray(by_step.T)
+    offs = np.array([dr * w + dc for dr, dc in _STEPS], dtype=np.int64)
+    # A diagonal step's two cells beside it (0, 0 for a straight one).
+    sides = np.array([(dr * w, dc) if dr and dc else (0, 0) for dr, dc in _STEPS], dtype=np.int64)
+    pos = voronoi.scratch("pos", (skel.size,), np.int32)  # read only where skel is True
+    nbr = np.empty((idx.size, 8), dtype=np.int32)
+    kernels.neighbour_table(skel.ravel(), free.ravel(), idx, offs, sides, pos, nbr)
+    return nbr
 
 
 def _row_count(mask: np.ndarray) -> np.ndarray:
@@ -175,30 +167,44 @@ def _csr(nbr: np.ndarray, keep: np.ndarray, roots: np.ndarray) -> csr_matrix:
 
 
 def _walk(nbr: np.ndarray, valid: np.ndarray, is_node: np.ndarray, nb_node: np.ndarray):
-    """One depth-first walk that lays out every chain and every node cluster: (walk, heads, g).
+    """One depth-first walk that lays out every chain and every node cluster: (walk, heads).
 
-    The graph keeps the links between cells of the same kind (edge-edge, node-node; chains and
+    The walk keeps the links between cells of the same kind (edge-edge, node-node; chains and
     clusters never share a link) and adds virtual roots leading to every chain end and every
-    node cell.  A chain is a path: the walk enters it at one end, runs to the other and backs
-    out; a cluster is explored whole before the walk returns to the roots.  So each chain and
-    each cluster comes out contiguous (a chain in order), starting where the walk's predecessor
-    is a virtual root: no labelling, no sorting.  Edge cells no root reaches are pure cycles.
+    node cell (`_csr`).  A chain is a path: the walk enters it at one end, runs to the other and
+    backs out; a cluster is explored whole before the walk returns to the roots.  So each chain
+    and each cluster comes out contiguous (a chain in order), starting where the walk's
+    predecessor is a virtual root: no labelling, no sorting.  Edge cells no root reaches are
+    pure cycles.  Compiled (kernels.chain_walk): scipy's depth_first_order over `_csr`'s graph,
+    in the same order.
     """
-    n = nbr.shape[0]
-    same = valid & ~(nb_node ^ is_node[:, None])  # links between cells of the same kind
-    ends = np.flatnonzero(~is_node & _row_any(nb_node))
-    roots = np.concatenate([ends, np.flatnonzero(is_node)])
-    g = _csr(nbr, same, roots)
+    same = _same(valid, is_node, nb_node)
+    roots = _roots(is_node, nb_node)
     if roots.size == 0:  # nothing but pure cycles
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool), g
-    order, pred = depth_first_order(g, n, directed=True, return_predecessors=True)
-    walk = order[order < n]
-    return walk, pred[walk] >= n, g
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
+    n = nbr.shape[0]
+    walk = np.empty(n, dtype=np.int64)
+    head = np.empty(n, dtype=np.bool_)
+    k = kernels.chain_walk(nbr, same, roots, walk, head)
+    return walk[:k], head[:k]
 
 
-def _graph(skel: np.ndarray, free: np.ndarray, clearance: np.ndarray, required: float) -> Roadmap:
+def _same(valid: np.ndarray, is_node: np.ndarray, nb_node: np.ndarray) -> np.ndarray:
+    """The links between cells of the same kind."""
+    return valid & ~(nb_node ^ is_node[:, None])
+
+
+def _roots(is_node: np.ndarray, nb_node: np.ndarray) -> np.ndarray:
+    """Every chain end (an edge cell next to a node), then every node cell."""
+    ends = np.flatnonzero(~is_node & _row_any(nb_node))
+    return np.concatenate([ends, np.flatnonzero(is_node)])
+
+
+def _graph(
+    skel: np.ndarray, free: np.ndarray, clearance: np.ndarray, required: float, cells: np.ndarray
+) -> Roadmap:
     h, w = skel.shape
-    idx = _repair_corners(skel, free, _cells(skel), w)
+    idx = _repair_corners(skel, free, cells, w)
     n = idx.size
     if n == 0:  # a single obstacle component: no diagram, the query index adds pocket nodes
         return _empty(skel, free, clearance, required)
@@ -206,16 +212,17 @@ def _graph(skel: np.ndarray, free: np.ndarray, clearance: np.ndarray, required: 
     valid = nbr >= 0
     is_node = _row_count(valid) != 2
     nb_node = valid & is_node[nbr]
-    walk, head, g = _walk(nbr, valid, is_node, nb_node)
+    walk, head = _walk(nbr, valid, is_node, nb_node)
     if walk.size < n:
         # Pure cycles: make one cell of each a node, so the cycle becomes a chain from it to itself.
         seen = np.zeros(n, dtype=bool)
         seen[walk] = True
+        g = _csr(nbr, _same(valid, is_node, nb_node), _roots(is_node, nb_node))
         _, comp = connected_components(g, directed=True, connection="weak")
         lonely = np.flatnonzero(~seen)
         is_node[lonely[np.unique(comp[lonely], return_index=True)[1]]] = True
         nb_node = valid & is_node[nbr]
-        walk, head, _ = _walk(nbr, valid, is_node, nb_node)
+        walk, head = _walk(nbr, valid, is_node, nb_node)
 
     seg = np.cumsum(head) - 1  # chain or cluster of each walked cell
     starts = np.r_[np.flatnonzero(head), walk.size]
