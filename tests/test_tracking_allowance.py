@@ -5,9 +5,10 @@ On the random nights' rooms (sim_devices/world/randomize.py, the chair pushed in
 gateway's planner plans from the base to both service points on the floor as a camera grid sees
 it, and the robot's follower drives each path against a base with the P3-AT's limits (0.3 m/s^2
 up, the 0.6 m/s^2 stop, 100 deg/s^2, the commands 0.1 s late); the body's true closest approach
-is measured on the emulator's geometry.  Nights 14 and 23 are the ones whose corners the follower
-cut deepest of random:0-49 (3.4 and 1.5 cm at 0.3 m/s): without the allowance night 14's body
-came to 2.4 cm of the chair, inside the 5 cm margin."""
+is measured on the emulator's geometry.  Nights 14 and 23 were the ones whose corners the
+follower cut deepest of random:0-49 (3.4 and 1.5 cm at 0.3 m/s) on the planner's first diagram;
+on its exact transform's diagram (fewer nodes, other corners) nights 7 and 32 are: without the
+allowance their bodies come to 3.8 and 3.9 cm of an obstacle, inside the 5 cm margin."""
 
 from __future__ import annotations
 
@@ -84,7 +85,7 @@ def night(seed: int) -> tuple[Room, list[Rect], tuple[float, float, float]]:
         room.base.x, room.base.y, room.base.theta)  # fmt: skip
 
 
-@pytest.mark.parametrize("seed", [14, 23])
+@pytest.mark.parametrize("seed", [7, 14, 23, 32])
 def test_the_body_keeps_the_margin_on_the_nights_that_cut_corners_deepest(seed: int, held):
     room, extra, start = night(seed)
     planner = RoomPlanner(floor(room, extra), GridFrame(CELL), RADIUS, MARGIN,
@@ -97,9 +98,9 @@ def test_the_body_keeps_the_margin_on_the_nights_that_cut_corners_deepest(seed: 
 
 
 def test_without_the_allowance_a_corner_cut_comes_inside_the_margin():
-    """What the allowance is for: night 14's path kept only radius + margin, and the robot came
+    """What the allowance is for: night 7's path kept only radius + margin, and the robot came
     closer than the margin on a corner (the follower, not the plan: the path itself kept it)."""
-    room, extra, start = night(14)
+    room, extra, start = night(7)
     planner = RoomPlanner(floor(room, extra), GridFrame(CELL), RADIUS, MARGIN)
     path = planner.plan(start[:2], randomize._bedside_points(room)[0])
     assert path.found, path.message
