@@ -96,6 +96,10 @@ def test_room_gateway_night(tmp_path: Path, capsys, held) -> None:
             post(home, "/person", {"do": "sit_up"})
             robot.run_until(lambda: robot.paths_since(t_sit), 20, "a path after the sit-up")
             ((t_path, first),) = robot.paths_since(t_sit)[:1]
+            # the path may reach the robot before the room's log line of the event is read
+            wait_log(gw, robot, lambda g: any(e.get("name") == "sitting_up_started"
+                                              for e in g.events("bed")),
+                     5, "the onset in the room's log")  # fmt: skip
             onset = [e for e in gw.events("bed") if e.get("name") == "sitting_up_started"]
             side = onset[0]["side"]
             assert side in ("left", "right")

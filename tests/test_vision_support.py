@@ -89,8 +89,13 @@ def _grid_points() -> np.ndarray:
 
 @pytest.mark.parametrize("night", [False, True])
 def test_markers_calibrate_the_floor_to_within_a_centimetre(night):
-    image = renderer().render(Scene(t=20.0, robot=None, person=None, night=night))
-    calib = FloorCalibration.from_markers(image, markers())
+    """From one frame by day; at night from the four that `calibrate camera` grabs: one noisy
+    night frame now and then puts a corner a pixel or two out, and the camera model and the
+    homography then disagree by up to 3 px over the markers (refused, rightly: in 40 single
+    night frames the worst was 3.1 px, in 40 sets of four 0.23 px)."""
+    frames = [renderer().render(Scene(t=20.0 + 0.25 * k, robot=None, person=None, night=night))
+              for k in range(4 if night else 1)]  # fmt: skip
+    calib = FloorCalibration.from_markers(frames, markers())
     pts = _grid_points()
     err = np.hypot(*(calib.to_floor(renderer().to_px(pts)) - pts).T)
     assert err.max() < 0.01, err.max()  # over the whole room, corners included
