@@ -85,6 +85,12 @@ def replay_old(night: Night, frames: list[dict], what: str) -> None:
     """The traffic captured before a restart, put back on the air at both gateways: none of it
     accepted (each refusal counted: `status --json`), and the base does not move for it."""
     old = data_frames(frames)[-REPLAY_MAX:]
+    # A gateway just restarted may not read its radio yet (its start-up warms the planner up):
+    # frames sent before it does are dropped unread and counted nowhere.  Replay once each side
+    # has taken a frame of the new traffic.
+    for side in ("room", "robot"):
+        night.wait(lambda s=side: night.radio_counters(s)["accepted"] > 0, 20,
+                   f"the {side} gateway reading its radio ({what})")  # fmt: skip
     before = {s: night.radio_counters(s) for s in ("room", "robot")}
     x0, parked = night.truth()["robot"], night.mission().startswith("AT_")
     sent = {"robot": night.replay(old, "xbee_room", True),
