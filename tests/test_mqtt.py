@@ -163,7 +163,12 @@ def test_two_rooms_one_broker(tmp_path: Path, held) -> None:
                 assert not gw.events("request")
             assert not robot_a.paths_since(0) and not robot_b.paths_since(0)
 
-            # -- the care home calls room A's nightstand: TO_BEDSIDE, a path at robot A
+            # -- the care home calls room A's nightstand: TO_BEDSIDE, a path at robot A.  Once
+            # room A keeps a path ready to each bedside (planned while the person lies: on a
+            # loaded machine a call in the gateway's first seconds may find none yet).
+            pump(robots, lambda: len({e.get("slot") for e in gw_a.events("ready_path")
+                                      if e["reason"] == "planned"}) >= 2, 20,
+                 "room A's ready paths")  # fmt: skip
             t_call = time.monotonic()
             carer.publish("nightstand/a/command/call", "PRESS")
             pump(robots, lambda: robot_a.paths_since(t_call), 20, "a path at robot A")
