@@ -159,8 +159,9 @@ def _run_demo(tmp_path: Path, *args: str) -> tuple[dict, str]:
 # 1.3 cm and 3.2 cm (`make bench`, a paper run), and 1.1-3.5 cm and 2.9-3.6 cm in six runs of
 # the paper and chair demos at a load of 7-14 on 2 cores, with room for a busier machine.
 ARRIVED_M = 0.06
-# The same on simavr, which falls behind real time on a busy machine: 1.1-10.3 cm over seven
-# runs on this machine (one beyond this bound), not held any closer than the 10 cm it was.
+# The same on simavr: 1.1-10.3 cm over seven runs on a loaded machine before the boards kept
+# real time (one beyond this bound), 0.9-2.0 cm and 2.1-3.1 cm in five since, at a load of 4-7;
+# not held any closer than the 10 cm it was.
 ARRIVED_AVR_M = 0.10
 
 
@@ -192,23 +193,49 @@ def _holds_the_papers_sequence(summary: dict, text: str, held, run: str,
         assert want in names, (want, sorted(names))
 
 
+def _firmware_images() -> None:
+    images = ROOT / "firmware" / "build"
+    if not any(images.rglob("*.elf")):
+        pytest.fail("no firmware images: run `make -C firmware images` (the AVR toolchain)")
+
+
+# The paper's run: in make test on both boards' real firmware (simavr), the Python emulators'
+# run of the same in make soak (make test's chair run and random night are Python-backed).
 @pytest.mark.timeout(300)
-def test_demo_runs_the_papers_sequence(tmp_path: Path, held) -> None:
-    summary, text = _run_demo(tmp_path)
-    _holds_the_papers_sequence(summary, text, held, "paper run")
+@pytest.mark.parametrize("backend", [pytest.param("python", marks=pytest.mark.slow), "avr"])
+def test_demo_runs_the_papers_sequence(tmp_path: Path, held, backend: str) -> None:
+    """On simavr the person's actions on the nightstand are held until the firmware has seen
+    each for its scripted time (sim_devices/paced_actions.py), so a board that falls behind real
+    time slows the night down rather than failing it; both must keep real time all the same
+    (each firmware sleeps between passes and simavr skips the idle cycles: a harness takes a few
+    % of a core)."""
+    if backend == "avr":
+        _firmware_images()
+    summary, text = _run_demo(tmp_path, "--backend", backend)
+    run = "paper run" if backend == "python" else "simavr run"
+    _holds_the_papers_sequence(summary, text, held, run,
+                               ARRIVED_M if backend == "python" else ARRIVED_AVR_M)  # fmt: skip
     # Dispatched on the onset with the path kept ready while the person lay: nothing planned
     # then, and the base moving soon after the bed's event (generous bounds: a loaded machine;
     # tests/test_e2e_runs.py holds the median of five runs to 1.5 s).
     first = next(e for e in summary["events"] if e["source"] == "room" and e["event"] == "plan")
     assert "ready path" in first["reason"] and first["took_s"] == 0.0, first
     steps = summary["dispatch_steps_s"]
-    held("paper run: sit-up onset -> base moving", summary["sat_up_onset_to_dispatch_s"], "<=",
+    held(f"{run}: sit-up onset -> base moving", summary["sat_up_onset_to_dispatch_s"], "<=",
          2.5, "s")  # fmt: skip
-    held("paper run: onset event -> base moving", steps["moving"] - steps["onset_event"], "<=",
+    held(f"{run}: onset event -> base moving", steps["moving"] - steps["onset_event"], "<=",
          1.0, "s")  # fmt: skip
-    held("paper run: closest to anything (m)", summary["min_clearance_m"], ">=", MARGIN_M, "m")
+    held(f"{run}: closest to anything (m)", summary["min_clearance_m"], ">=", MARGIN_M, "m")
     # The nightstand's door and tray, relayed by the robot gateway.
     assert any(e["source"] == "robot" and e["event"] == "nightstand" for e in summary["events"])
+    if backend != "avr":
+        return
+    for board in ("nightstand", "bedsense"):  # over the whole run, from the harness's start
+        p = summary["board_pacing"][board]
+        held(f"avr demo: the {board} board's AVR seconds per wall second", p["avr_s"] / p["wall_s"],
+             ">=", 0.95)  # fmt: skip
+        held(f"avr demo: the {board} board's harness, share of a core",
+             100 * p["cpu_s"] / p["wall_s"], "<=", 20, "%")  # fmt: skip
 
 
 @pytest.mark.timeout(300)
@@ -224,24 +251,3 @@ def test_demo_with_a_chair_pushed_into_the_way_replans(tmp_path: Path, held) -> 
     replans = [e for e in summary["events"] if e["event"] == "replan"]
     # the room's log and the emulator's truth are two processes' clocks, aligned to some 10 ms
     assert pushed and replans and replans[0]["t"] > pushed[0]["t"] - 0.1, (pushed, replans)
-
-
-@pytest.mark.slow
-@pytest.mark.timeout(300)
-def test_demo_on_the_boards_real_firmware(tmp_path: Path, held) -> None:
-    """Both boards' firmware on simavr.  The person's actions on the nightstand are held until
-    the firmware has seen each for its scripted time (sim_devices/paced_actions.py), so a board
-    that falls behind real time slows the night down rather than failing it; both must keep
-    real time all the same (each firmware sleeps between passes and simavr skips the idle
-    cycles: a harness takes a few % of a core)."""
-    images = ROOT / "firmware" / "build"
-    if not any(images.rglob("*.elf")):
-        pytest.fail("no firmware images: run `make -C firmware images` (the AVR toolchain)")
-    summary, text = _run_demo(tmp_path, "--backend", "avr")
-    _holds_the_papers_sequence(summary, text, held, "simavr run", ARRIVED_AVR_M)
-    for board in ("nightstand", "bedsense"):  # over the whole run, from the harness's start
-        p = summary["board_pacing"][board]
-        held(f"avr demo: the {board} board's AVR seconds per wall second", p["avr_s"] / p["wall_s"],
-             ">=", 0.95)  # fmt: skip
-        held(f"avr demo: the {board} board's harness, share of a core",
-             100 * p["cpu_s"] / p["wall_s"], "<=", 20, "%")  # fmt: skip
