@@ -140,6 +140,9 @@ class QueryIndex:
         self.steps_ms = steps  # the build's steps (wall time), for the bench
         self.clearance_exact = math.inf  # cells: clearance below this is exact (patch.py)
         self.patches = 0
+        # Windows where a patch left crossings apart (patch.py): a later change that frees
+        # cells there joins them again.
+        self.holes: list[tuple[int, int, int, int]] = []
         self.patch_ms = 0.0
         self.build_ms = (time.perf_counter() - t0) * 1e3
 
@@ -304,34 +307,56 @@ class QueryIndex:
 
     # -- build steps ----------------------------------------------------------------------------
 
-    def _bridges(self, n_nodes, edge_u, edge_v, dense: _Flat) -> list[tuple[int, int, list[int]]]:
+    def _bridges(
+        self, n_nodes, edge_u, edge_v, dense: _Flat, live: np.ndarray | None = None
+    ) -> list[tuple[int, int, list[int]]]:
         """Short links (in breadth-first steps) joining roadmap pieces in one free region.
 
         Waves start from every piece but the largest of its region and stop once their piece is
         joined to it: on a room mask that is a few thousand cells, not the room.  Steps are the
         four straight moves, the same reachability as the regions themselves.
+
+        `live` (patch.py: a patched index) says which edges are still there: the pieces are
+        those of the live edges, their cells those the tables give now (cell_edge, cell_node),
+        and a node with no live edge is no piece.
         """
         rm = self.rm
         if n_nodes == 0:
             return []
+        eu, ev = np.asarray(edge_u, dtype=np.int64), np.asarray(edge_v, dtype=np.int64)
+        if live is not None:
+            eu, ev = eu[live], ev[live]
         node_comp = np.empty(n_nodes, dtype=np.int64)
-        n_comp = kernels.components(n_nodes, np.asarray(edge_u, dtype=np.int64),
-                                    np.asarray(edge_v, dtype=np.int64), node_comp)  # fmt: skip
+        n_comp = kernels.components(n_nodes, eu, ev, node_comp)
         if n_comp <= 1:
             return []
         comp_region = np.zeros(n_comp, dtype=np.int64)
         comp_region[node_comp] = self.region[self.node_cell]
+        if live is not None:
+            alive = np.zeros(n_nodes, dtype=bool)
+            alive[eu], alive[ev] = True, True
+            # A node cut off by a patch is a piece of its own in no region: nothing joins it.
+            dead = np.unique(node_comp[~alive])
+            dead = dead[~np.isin(dead, node_comp[alive])]
+            comp_region[dead] = -1 - dead
         if np.unique(comp_region).size == n_comp:
             return []  # one piece per region: nothing to join
         size = rm.free.size
-        # Every roadmap cell (node clusters, chains) and its piece.
         n_cl = len(self.cell_node)
-        seeds = np.concatenate([np.fromiter(self.cell_node.keys(), dtype=np.int64, count=n_cl),
-                                rm.chain])  # fmt: skip
-        seed_comp = np.concatenate([
-            node_comp[np.fromiter(self.cell_node.values(), dtype=np.int64, count=n_cl)],
-            node_comp[rm.edge_u[self.cell_edge[rm.chain]]],
-        ]).astype(np.int32)  # fmt: skip
+        cl_cells = np.fromiter(self.cell_node.keys(), dtype=np.int64, count=n_cl)
+        cl_nodes = np.fromiter(self.cell_node.values(), dtype=np.int64, count=n_cl)
+        if live is None:
+            chain = rm.chain
+            chain_comp = node_comp[rm.edge_u[self.cell_edge[chain]]]
+        else:
+            ok = alive[cl_nodes] & self._free[cl_cells]
+            cl_cells, cl_nodes = cl_cells[ok], cl_nodes[ok]
+            chain = np.flatnonzero(self.cell_edge >= 0)
+            chain = chain[live[self.cell_edge[chain]] & self._free[chain]]
+            chain_comp = node_comp[np.asarray(edge_u)[self.cell_edge[chain]]]
+        # Every roadmap cell (node clusters, chains) and its piece.
+        seeds = np.concatenate([cl_cells, chain])
+        seed_comp = np.concatenate([node_comp[cl_nodes], chain_comp]).astype(np.int32)
         # The largest piece of each region anchors it: waves run until they reach it.
         cells_per = np.bincount(seed_comp, minlength=n_comp)
         order = np.lexsort((-cells_per, comp_region))

@@ -28,10 +28,12 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
 from .gridgraph import SQRT2, grid_graph
+from . import kernels
 from .index import QueryIndex, _Flat
 
 PATCH_MAX_SIDE = 96  # cells: a changed box larger than this on either side is a new map
 PATCH_MAX_CROSSINGS = 24
+PATCH_MAX_WINDOW = 3 * PATCH_MAX_SIDE  # cells: a window grown by earlier ones (see _merge_holes)
 
 
 def changed_box(old: np.ndarray, new: np.ndarray) -> tuple[int, int, int, int] | None:
@@ -104,7 +106,15 @@ def patch(ix: QueryIndex, free: np.ndarray, box: tuple[int, int, int, int]) -> b
     # A change that only frees cells (an obstacle goes) leaves every roadmap edge clear and the
     # regions joined as they were: the roadmap stays, and string pulling, which checks segments
     # on the new free cells, takes the ways through the freed space.
-    if lost and not _cut_roadmap(ix, (wy0, wy1, wx0, wx1), cfree):
+    win = (wy0, wy1, wx0, wx1)
+    cut = lost
+    if freed.any():
+        # ...but where an earlier patch left crossings apart (a box cut the only way between
+        # them), the freed cells may join them again: that window is cut and joined anew.
+        win, merged = _merge_holes(ix, win)
+        cut |= merged
+    if cut and (max(win[1] - win[0], win[3] - win[2]) > PATCH_MAX_WINDOW
+                or not _cut_roadmap(ix, win)):  # fmt: skip
         return False  # the grids are new already: the caller rebuilds the roadmap from them
     ix.clearance_exact = min(ix.clearance_exact, band)
     ix.patches += 1
@@ -112,16 +122,53 @@ def patch(ix: QueryIndex, free: np.ndarray, box: tuple[int, int, int, int]) -> b
     return True
 
 
-def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int], cfree: np.ndarray) -> bool:
-    """Cut every active edge entering the window at its rim and join the rims inside it."""
+def _merge_holes(
+    ix: QueryIndex, win: tuple[int, int, int, int]
+) -> tuple[tuple[int, int, int, int], bool]:
+    """The window grown to take in every earlier window with crossings left apart that it
+    touches (those are taken off the list: the cut of the grown window joins them anew)."""
+    y0, y1, x0, x1 = win
+    merged = False
+    again = True
+    while again:
+        again = False
+        for h in list(ix.holes):
+            if h[0] <= y1 and y0 <= h[1] and h[2] <= x1 and x0 <= h[3]:  # touching or overlapping
+                y0, y1, x0, x1 = min(y0, h[0]), max(y1, h[1]), min(x0, h[2]), max(x1, h[3])
+                ix.holes.remove(h)
+                merged = again = True
+    return (y0, y1, x0, x1), merged
+
+
+def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int]) -> bool:
+    """Cut every active edge entering the window at its rim and join the rims inside it.
+
+    The crossings are where the edges are cut, plus the nodes just outside the window (an
+    earlier patch's crossings whose joins a box cut off: a box that goes frees their way).
+    A step of an edge that is no grid move (a bridge's straight segment) and that the change
+    blocks is cut at its two ends, however far from the window they lie; the joins are searched
+    over the window and every crossing's cell.  Returns False when the change is too big to
+    patch (too many crossings)."""
     wy0, wy1, wx0, wx1 = win
     w = ix.w
     dense = ix.dense
-    r, c = np.divmod(dense.flat, w)
+    flat = dense.flat
+    r, c = np.divmod(flat, w)
     inside = (r >= wy0) & (r < wy1) & (c >= wx0) & (c < wx1)
     sizes = np.diff(dense.starts)
     edge_of = np.repeat(np.arange(sizes.size), sizes)
-    hit = np.unique(edge_of[inside])
+    # Steps that are no grid move and that the change blocks: each edge's cut spans them too.
+    ad = np.abs(np.diff(flat))
+    jump = ~((ad == 1) | (ad == w) | (ad == w + 1) | (ad == w - 1))
+    jump &= edge_of[:-1] == edge_of[1:]
+    jump &= ix.active[edge_of[:-1]]
+    j = np.flatnonzero(jump)
+    if j.size:
+        j = j[(np.maximum(r[j], r[j + 1]) >= wy0) & (np.minimum(r[j], r[j + 1]) < wy1)
+              & (np.maximum(c[j], c[j + 1]) >= wx0) & (np.minimum(c[j], c[j + 1]) < wx1)]  # fmt: skip
+    if j.size:
+        j = j[~ix.sight.visible(ix.points(flat[j]), ix.points(flat[j + 1]))]
+    hit = np.unique(np.r_[edge_of[inside], edge_of[j]])
     hit = hit[ix.active[hit]]
     # An edge whose cells stay outside may still have a simplified chord across the window:
     # such edges keep their cells and are simplified again on the new map.
@@ -154,61 +201,105 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int], cfree: np.ndarr
             new_nodes.append(cell)
         return crossing[cell]
 
+    blocked_at: dict[int, list[int]] = {}  # edge -> flat indices of its blocked jumps
+    for i in j.tolist():
+        blocked_at.setdefault(int(edge_of[i]), []).append(i)
     for e in hit.tolist():
         lo, hi = int(dense.starts[e]), int(dense.starts[e + 1])
-        cells, ins = dense.flat[lo:hi], inside[lo:hi]
-        k = np.flatnonzero(ins)
-        i0, i1 = int(k[0]), int(k[-1])
+        cells = flat[lo:hi]
+        k = np.flatnonzero(inside[lo:hi])
+        # The part before the cut ends at cells[last_kept], the part after starts at
+        # cells[next_kept]; a blocked jump at step i keeps both of its cells.
+        last_kept, next_kept = (int(k[0]) - 1, int(k[-1]) + 1) if k.size else (hi - lo, -1)
+        for i in blocked_at.get(e, []):
+            last_kept, next_kept = min(last_kept, i - lo), max(next_kept, i - lo + 1)
         u, v = int(ix.edge_u[e]), int(ix.edge_v[e])
-        if i0 > 0:  # the part from u up to the rim
-            a = node_at(int(cells[i0 - 1]), u if i0 == 1 else -1)
-            if i0 > 1:
-                parts.append(cells[:i0])
-                ends.append((u, a))
-        if i1 < cells.size - 1:  # from the rim on to v
-            b = node_at(int(cells[i1 + 1]), v if i1 == cells.size - 2 else -1)
-            if i1 < cells.size - 2:
-                parts.append(cells[i1 + 1 :])
-                ends.append((b, v))
+        if last_kept >= 0:  # the part from u up to the rim
+            a_node = node_at(int(cells[last_kept]), u if last_kept == 0 else -1)
+            if last_kept > 0:
+                parts.append(cells[: last_kept + 1])
+                ends.append((u, a_node))
+        if next_kept < cells.size:  # from the rim on to v
+            b_node = node_at(int(cells[next_kept]), v if next_kept == cells.size - 1 else -1)
+            if next_kept < cells.size - 1:
+                parts.append(cells[next_kept:])
+                ends.append((b_node, v))
     for e in chords.tolist():
         parts.append(dense[e])
         ends.append((int(ix.edge_u[e]), int(ix.edge_v[e])))
     hit = np.r_[hit, chords]
+    # The nodes just outside the window that are still joined to something: an earlier
+    # patch's crossings (whose joins across the window a box may have cut) and junctions.
+    nr, nc = np.divmod(ix.node_cell, w)
+    ring = (nr >= wy0 - 1) & (nr <= wy1) & (nc >= wx0 - 1) & (nc <= wx1)
+    ring &= ~((nr >= wy0) & (nr < wy1) & (nc >= wx0) & (nc < wx1))
+    if ring.any():
+        live = np.zeros(ix.node_cell.size, dtype=bool)
+        keep = ix.active.copy()
+        keep[hit] = False
+        live[ix.edge_u[keep]] = True
+        live[ix.edge_v[keep]] = True
+        for node in np.flatnonzero(ring & live).tolist():
+            node_at(int(ix.node_cell[node]), node)
     if len(crossing) > PATCH_MAX_CROSSINGS:
         return False
-    cr, cc = np.divmod(np.array(list(crossing), dtype=np.int64), w)
-    if ((cr < wy0 - 1) | (cr > wy1) | (cc < wx0 - 1) | (cc > wx1)).any():
-        return False  # an edge jumps across the rim (a node's centre): not a small change
-    # Joins between crossings: shortest grid paths over the window's new free cells plus the
-    # rim cells themselves (just outside the window).
-    gy0, gy1, gx0, gx1 = wy0 - 1, wy1 + 1, wx0 - 1, wx1 + 1
-    local = ix.rm.free[gy0:gy1, gx0:gx1].copy()
-    local[1:-1, 1:-1] = cfree
+    # Joins between crossings: shortest grid paths over the new free cells of the window, its
+    # rim and every crossing's cell (a blocked jump's ends may lie farther out).
+    cells = list(crossing)
+    cr, cc = np.divmod(np.array(cells, dtype=np.int64), w)
+    gy0, gy1 = min(wy0 - 1, int(cr.min(initial=wy0))), max(wy1 + 1, int(cr.max(initial=0)) + 1)
+    gx0, gx1 = min(wx0 - 1, int(cc.min(initial=wx0))), max(wx1 + 1, int(cc.max(initial=0)) + 1)
+    gy0, gx0 = max(gy0, 0), max(gx0, 0)
+    local = ix.rm.free[gy0:gy1, gx0:gx1]
     padded = cv2.copyMakeBorder(local.view(np.uint8), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     lw = padded.shape[1]
-    cells = list(crossing)
+    groups = len(cells)
     if len(cells) > 1:
-        lr, lc = np.divmod(np.array(cells), w)
-        src = (lr - gy0 + 1) * lw + (lc - gx0 + 1)
-        for a, b, path in _joins(padded, src):
+        src = (cr - gy0 + 1) * lw + (cc - gx0 + 1)
+        root = list(range(len(cells)))
+
+        def find(x: int) -> int:
+            while root[x] != x:
+                root[x] = root[root[x]]
+                x = root[x]
+            return x
+
+        for a_i, b_i, path in _joins(padded, src):
             pr, pc = np.divmod(path, lw)
             parts.append((pr - 1 + gy0) * w + (pc - 1 + gx0))
-            ends.append((crossing[cells[a]], crossing[cells[b]]))
+            ends.append((crossing[cells[a_i]], crossing[cells[b_i]]))
+            ra, rb = find(a_i), find(b_i)
+            if ra != rb:
+                root[ra] = rb
+                groups -= 1
+    # Crossings left apart may be joined again once a box goes (see patch()).
+    if groups > 1:
+        ix.holes.append((min(gy0 + 1, wy0), max(gy1 - 1, wy1), min(gx0 + 1, wx0),
+                         max(gx1 - 1, wx1)))  # fmt: skip
     # Nodes inside the window are no longer joined to; cells of cut edges inside it neither.
-    r, c = np.divmod(ix.node_cell, w)
-    gone = (r >= wy0) & (r < wy1) & (c >= wx0) & (c < wx1)
+    gone = (nr >= wy0) & (nr < wy1) & (nc >= wx0) & (nc < wx1)
     ix.cell_edge[ix.node_cell[gone]] = -1
-    cut_cells = dense.flat[np.isin(edge_of, hit)]  # the parts outside go to the new edges
+    cut_cells = flat[np.isin(edge_of, hit)]  # the parts outside go to the new edges
     ix.cell_edge[cut_cells[np.isin(ix.cell_edge[cut_cells], hit)]] = -1
     ix.active[hit] = False
     ix.node_cell = np.r_[ix.node_cell, np.array(new_nodes, dtype=np.int64)]
     for cell in new_nodes:
         ix.cell_node[cell] = crossing[cell]
     ix.cell_edge[np.array(new_nodes, dtype=np.int64)] = -2
+    _add_edges(ix, parts, ends)
+    if groups > 1:
+        _rejoin(ix)
+    return True
+
+
+def _add_edges(ix: QueryIndex, parts: list, ends: list[tuple[int, int]]) -> None:
+    """New edges: their cells (flat, node cell to node cell) and their nodes; the node graph
+    anew."""
     first = ix.n_edges
+    dense = ix.dense
     if parts:
         for k, cells_k in enumerate(parts):
-            own = cells_k[1:-1]
+            own = np.asarray(cells_k, dtype=np.int64)[1:-1]
             own = [c for c in own[ix.cell_edge[own] == -1].tolist() if c not in ix.cell_node]
             ix.cell_edge[own] = first + k
         ix.dense = _Flat.join(dense, parts)
@@ -218,13 +309,47 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int], cfree: np.ndarr
         ix.poly = _Flat.join_pts(ix.poly, poly)
         ix.poly_pos = _Flat.join_pts(ix.poly_pos, pos)
         ix.poly_cum = _Flat.join_pts(ix.poly_cum, cum)
-        ix.edge_u = np.r_[ix.edge_u, [a for a, _ in ends]]
-        ix.edge_v = np.r_[ix.edge_v, [b for _, b in ends]]
+        ix.edge_u = np.r_[ix.edge_u, [a for a, _ in ends]].astype(np.int64)
+        ix.edge_v = np.r_[ix.edge_v, [b for _, b in ends]].astype(np.int64)
         ix.edge_length = np.r_[ix.edge_length, cum.flat[cum.starts[1:] - 1]]
         ix.active = np.r_[ix.active, np.ones(len(parts), dtype=bool)]
         ix.n_edges = ix.edge_u.size
     ix._node_graph()
-    return True
+
+
+def _rejoin(ix: QueryIndex) -> None:
+    """Every free region's roadmap in one piece again after a cut.
+
+    A cut whose crossings the window cannot join (a box closes the way between them) may leave
+    a region's roadmap in two pieces that the free cells still join outside the window (a way
+    round the box, or a door the roadmap did not go through when it was built): the bridges'
+    waves (index.py) join them, as a build does.  Pieces the waves cannot join are apart: the
+    change split their region, which is labelled anew, so that "separate free regions" stays
+    an answer a patched index gives as a fresh one would."""
+    bridges = ix._bridges(ix.node_cell.size, ix.edge_u, ix.edge_v, ix.dense, live=ix.active)
+    if bridges:
+        _add_edges(ix, [np.asarray(c, dtype=np.int64) for _, _, c in bridges],
+                   [(x, y) for x, y, _ in bridges])  # fmt: skip
+    n = ix.node_cell.size
+    eu, ev = ix.edge_u[ix.active], ix.edge_v[ix.active]
+    comp = np.empty(n, dtype=np.int64)
+    kernels.components(n, eu, ev, comp)
+    alive = np.zeros(n, dtype=bool)
+    alive[eu], alive[ev] = True, True
+    reg = ix.region[ix.node_cell[alive]]
+    pairs = np.unique(reg.astype(np.int64) * n + comp[alive])
+    regs, count = np.unique(pairs // n, return_counts=True)
+    split = regs[count > 1]
+    if split.size == 0:
+        return
+    region = ix.region.reshape(ix.rm.free.shape)
+    top = int(ix.region.max())
+    for r in split.tolist():
+        mask = (region == r).view(np.uint8)
+        k, lab = cv2.connectedComponents(mask, connectivity=4, ltype=cv2.CV_32S)
+        for j in range(2, k):
+            top += 1
+            region[lab == j] = top
 
 
 # The eight moves as (flat offset in a grid w wide, row step, column step): half of them, since a

@@ -95,13 +95,17 @@ class GridPlanner:
         # Near pairs often see each other; far ones are checked in the first batch of the pull.
         if direct < NEAR and ix.sight.visible(ps[None, :], pg[None, :])[0]:
             return GridPath(True, np.stack([ps, pg]), direct)
+        if ix.region[s] != ix.region[g]:
+            # Exact on a patched index too: a patch that splits a region labels it anew
+            # (patch._rejoin), and one that would merge two is a rebuild.
+            return GridPath(False, reason="no path: start and goal are in separate free regions")
         try:
             best = self._best(s, g)
         except StaleIndex:
             best = None
         if best is None and self.index.patches:
-            # A patch may have cut the only roadmap way (the diagram it would need is new):
-            # never answer "no path" from a patched index.
+            # A patch may have cut a region's roadmap away (a pocket it left without one):
+            # never answer "no path" from a patched index within one region.
             self._build(self._input)
             return self.plan(start, goal)
         if best is None:
@@ -114,8 +118,6 @@ class GridPlanner:
 
     def _best(self, s: int, g: int) -> tuple[np.ndarray, int, int] | None:
         ix = self.index
-        if ix.region[s] != ix.region[g]:
-            return None
         (back_s, dist_s), (back_g, dist_g) = ix.retraction(s), ix.retraction(g)
         ways_s, ways_g = self._ways(back_s, dist_s), self._ways(back_g, dist_g)
         direct = self._same_edge(back_s, back_g, dist_s + dist_g)
