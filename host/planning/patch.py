@@ -27,8 +27,8 @@ import cv2
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from .gridgraph import SQRT2, grid_graph
 from . import kernels
+from .gridgraph import SQRT2, grid_graph
 from .index import QueryIndex, _Flat
 
 PATCH_MAX_SIDE = 96  # cells: a changed box larger than this on either side is a new map
@@ -164,8 +164,9 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int]) -> bool:
     jump &= ix.active[edge_of[:-1]]
     j = np.flatnonzero(jump)
     if j.size:
-        j = j[(np.maximum(r[j], r[j + 1]) >= wy0) & (np.minimum(r[j], r[j + 1]) < wy1)
-              & (np.maximum(c[j], c[j + 1]) >= wx0) & (np.minimum(c[j], c[j + 1]) < wx1)]  # fmt: skip
+        ry, cx = (r[j], r[j + 1]), (c[j], c[j + 1])
+        j = j[(np.maximum(*ry) >= wy0) & (np.minimum(*ry) < wy1)
+              & (np.maximum(*cx) >= wx0) & (np.minimum(*cx) < wx1)]  # fmt: skip
     if j.size:
         j = j[~ix.sight.visible(ix.points(flat[j]), ix.points(flat[j + 1]))]
     hit = np.unique(np.r_[edge_of[inside], edge_of[j]])
