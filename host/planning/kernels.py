@@ -679,6 +679,147 @@ def nearest_cells(tx, ty, qx, qy, bucket, at, dist):  # pragma: no cover - compi
         dist[q] = math.sqrt(best)
 
 
+# -- a small change patched in (patch.py) -------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def grid_joins(free, w, src, dist, pred, owner):  # pragma: no cover - compiled
+    """The joins between the crossings `src` (flat cells of `free`, a padded window w wide whose
+    border is blocked): one Dijkstra from all of them at once over the eight moves (a diagonal
+    needs both cells beside it free; lengths 1 and sqrt 2), so each cell learns its nearest
+    crossing (owner: its index in src), its distance and the cell before it (pred, -1 at a
+    crossing); then, for every two crossings whose cells touch across a valid move, the
+    cheapest such move.  What patch._joins did with scipy's dijkstra over `grid_graph`.
+
+    Returns (a, b, starts, cells): join k runs from src[a[k]] to src[b[k]] (a < b) over
+    cells[starts[k]:starts[k + 1]], ordered by (a, b)."""
+    n = free.size
+    m = src.size
+    dist[:] = np.inf
+    pred[:] = -1
+    owner[:] = -1
+    done = np.zeros(n, dtype=np.bool_)
+    offs = np.array([1, -1, w, -w, w + 1, w - 1, -w + 1, -w - 1])
+    side1 = np.array([0, 0, 0, 0, 1, -1, 1, -1])
+    side2 = np.array([0, 0, 0, 0, w, w, -w, -w])
+    step = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
+    cap = 8 * n + m + 1
+    heap_d = np.empty(cap)
+    heap_v = np.empty(cap, dtype=np.int64)
+    size = 0
+    for i in range(m):
+        c = src[i]
+        if owner[c] >= 0:
+            continue
+        dist[c] = 0.0
+        owner[c] = i
+        heap_d[size], heap_v[size] = 0.0, c
+        size += 1  # all keys 0: already a heap
+    while size:
+        d, v = heap_d[0], heap_v[0]
+        size -= 1
+        ld, lv = heap_d[size], heap_v[size]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and heap_d[c + 1] < heap_d[c]:
+                c += 1
+            if heap_d[c] >= ld:
+                break
+            heap_d[i], heap_v[i] = heap_d[c], heap_v[c]
+            i = c
+        heap_d[i], heap_v[i] = ld, lv
+        if done[v]:
+            continue
+        done[v] = True
+        for k in range(8):
+            u = v + offs[k]
+            if not free[u] or done[u]:
+                continue
+            if k >= 4 and not (free[v + side1[k]] and free[v + side2[k]]):
+                continue
+            nd = d + step[k]
+            if nd >= dist[u]:
+                continue
+            dist[u] = nd
+            pred[u] = v
+            owner[u] = owner[v]
+            i = size
+            size += 1
+            while i > 0:
+                p = (i - 1) >> 1
+                if heap_d[p] <= nd:
+                    break
+                heap_d[i], heap_v[i] = heap_d[p], heap_v[p]
+                i = p
+            heap_d[i], heap_v[i] = nd, u
+    # The cheapest meeting of each pair of crossings: a move between two cells they own (the
+    # four forward moves: a move is found from either of its cells).
+    best = np.full((m, m), np.inf)
+    bx = np.full((m, m), -1, dtype=np.int64)
+    by = np.full((m, m), -1, dtype=np.int64)
+    for x in range(n):
+        ox = owner[x]
+        if ox < 0:
+            continue
+        for k in (0, 2, 4, 5):
+            y = x + offs[k]
+            if y >= n or not free[y]:
+                continue
+            oy = owner[y]
+            if oy < 0 or oy == ox:
+                continue
+            if k >= 4 and not (free[x + side1[k]] and free[x + side2[k]]):
+                continue
+            cost = dist[x] + step[k] + dist[y]
+            a, b, ca, cb = (ox, oy, x, y) if ox < oy else (oy, ox, y, x)
+            if cost < best[a, b]:
+                best[a, b], bx[a, b], by[a, b] = cost, ca, cb
+    nj = 0
+    total = 0
+    for a in range(m):
+        for b in range(a + 1, m):
+            if bx[a, b] >= 0:
+                nj += 1
+                for end in (bx[a, b], by[a, b]):
+                    c = end
+                    while c >= 0:
+                        total += 1
+                        c = pred[c]
+    ja = np.empty(nj, dtype=np.int64)
+    jb = np.empty(nj, dtype=np.int64)
+    starts = np.zeros(nj + 1, dtype=np.int64)
+    cells = np.empty(total, dtype=np.int64)
+    k = 0
+    at = 0
+    for a in range(m):
+        for b in range(a + 1, m):
+            if bx[a, b] < 0:
+                continue
+            ja[k], jb[k] = a, b
+            # Back from a's side of the meeting to src[a], laid out reversed, then on to src[b].
+            n_a = 0
+            c = bx[a, b]
+            while c >= 0:
+                n_a += 1
+                c = pred[c]
+            c = bx[a, b]
+            for i in range(n_a):
+                cells[at + n_a - 1 - i] = c
+                c = pred[c]
+            at += n_a
+            c = by[a, b]
+            while c >= 0:
+                cells[at] = c
+                at += 1
+                c = pred[c]
+            k += 1
+            starts[k] = at
+    return ja, jb, starts, cells
+
+
 def warm_up() -> None:
     """Load (or compile, on a cold cache) every kernel, with the types the planner passes: a
     few seconds once, not in a query."""
@@ -718,3 +859,7 @@ def warm_up() -> None:
           cells.copy(), at, 0, at.copy(), 0)  # fmt: skip
     xy = np.zeros(1, dtype=np.int64)
     nearest_cells(xy, xy, xy, xy, 16, xy.copy(), np.zeros(1))
+    box = np.zeros((4, 5), dtype=np.uint8)
+    box[1:3, 1:4] = 1
+    grid_joins(box.ravel(), 5, np.array([6, 8], dtype=np.int64), np.empty(20),
+               np.empty(20, dtype=np.int64), np.empty(20, dtype=np.int64))  # fmt: skip

@@ -25,10 +25,8 @@ import time
 
 import cv2
 import numpy as np
-from scipy.sparse.csgraph import dijkstra
 
 from . import kernels
-from .gridgraph import SQRT2, grid_graph
 from .index import QueryIndex, _Flat
 
 PATCH_MAX_SIDE = 96  # cells: a changed box larger than this on either side is a new map
@@ -353,61 +351,19 @@ def _rejoin(ix: QueryIndex) -> None:
             region[lab == j] = top
 
 
-# The eight moves as (flat offset in a grid w wide, row step, column step): half of them, since a
-# meeting across a move is found from either of its two cells.
-def _forward_moves(w: int) -> list[tuple[int, int, int]]:
-    return [(1, 0, 1), (w, 1, 0), (w + 1, 1, 1), (w - 1, 1, -1)]
-
-
 def _joins(padded: np.ndarray, src: np.ndarray) -> list[tuple[int, int, np.ndarray]]:
     """Shortest grid paths joining the crossings `src` (flat cells of the padded window) whose
     waves meet: one Dijkstra from all of them at once (each cell learns its nearest crossing),
     then, for every two crossings whose cells touch across a valid move, the cheapest such move
-    and the way back from both of its cells.  Crossings in one free piece of the window are all
-    joined (the pieces' cells are split among them, and the split's neighbours chain up), and a
-    search from every crossing on its own, which this replaces, cost one wave per crossing.
-    Returns (i, j, cells from src[i] to src[j]) per join."""
-    d, pred, owner = dijkstra(
-        grid_graph(padded), indices=src, return_predecessors=True, min_only=True
-    )
-    free = padded.ravel().astype(bool)
-    lw = padded.shape[1]
-    reached = np.flatnonzero(np.isfinite(d))
-    which = np.full(free.size, -1, dtype=np.int64)
-    which[src] = np.arange(src.size)
-    got = []  # (cost, pair key, cell on i's side, cell on j's side)
-    for off, dr, dc in _forward_moves(lw):
-        x = reached
-        y = x + off
-        ok = y < free.size
-        x, y = x[ok], y[ok]
-        ok = free[y] & (owner[y] >= 0) & (owner[y] != owner[x])
-        if dr and dc:
-            ok &= free[x + dr * lw] & free[x + dc]
-        x, y = x[ok], y[ok]
-        if x.size == 0:
-            continue
-        step = SQRT2 if dr and dc else 1.0
-        got.append((d[x] + step + d[y], which[owner[x]], which[owner[y]], x, y))
-    if not got:
-        return []
-    cost, a, b, x, y = (np.concatenate(k) for k in zip(*got, strict=True))
-    swap = a > b
-    a, b = np.where(swap, b, a), np.where(swap, a, b)
-    x, y = np.where(swap, y, x), np.where(swap, x, y)
-    key = a * src.size + b
-    order = np.lexsort((cost, key))
-    first = order[np.r_[True, key[order][1:] != key[order][:-1]]]
-    out = []
-    for k in first.tolist():
-        way = _back(pred, int(x[k]))[::-1] + _back(pred, int(y[k]))
-        out.append((int(a[k]), int(b[k]), np.array(way, dtype=np.int64)))
-    return out
-
-
-def _back(pred: np.ndarray, cell: int) -> list[int]:
-    """From a cell back to the crossing its wave came from (both included)."""
-    out = [cell]
-    while pred[out[-1]] >= 0:
-        out.append(int(pred[out[-1]]))
-    return out
+    and the way back from both of its cells (compiled: kernels.grid_joins).  Crossings in one
+    free piece of the window are all joined (the pieces' cells are split among them, and the
+    split's neighbours chain up), and a search from every crossing on its own, which this
+    replaces, cost one wave per crossing.  Returns (i, j, cells from src[i] to src[j]) per
+    join."""
+    n = padded.size  # a window's worth: fresh arrays cost no page faults worth saving
+    dist, pred, owner = np.empty(n), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    a, b, starts, cells = kernels.grid_joins(
+        padded.ravel(), padded.shape[1], np.ascontiguousarray(src, dtype=np.int64), dist, pred,
+        owner,
+    )  # fmt: skip
+    return [(int(a[k]), int(b[k]), cells[starts[k] : starts[k + 1]]) for k in range(a.size)]
