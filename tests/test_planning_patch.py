@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_planning_support import path_is_valid
+from test_planning_support import MOVINGAI, path_is_valid
 
-from host.planning import patch
+from host.planning import bench_cli, movingai, patch
 from host.planning.gridsearch import astar
 from host.planning.planner import GridPlanner
 
@@ -44,6 +44,7 @@ def test_patched_planner_answers_like_a_fresh_one(required: float) -> None:
         for _ in range(4):
             free = box_change(rng, free, int(rng.integers(4, 12)))
             how = planner.update(free)
+            assert how in ("patched", "unchanged")
             patched_any += how == "patched"
             fresh = GridPlanner(free, required)
             grown = fresh.roadmap.free[1:-1, 1:-1]  # the robot's free space, as a fresh build
@@ -57,7 +58,10 @@ def test_patched_planner_answers_like_a_fresh_one(required: float) -> None:
                 if a.found:
                     assert path_is_valid(grown, a.points), (how, s, g)
                     ratios.append(a.length / max(b.length, 1e-9))
-    assert patched_any >= 20  # the patch did the work, not rebuilds
+        # Random boxes, some shutting the door or opening it again: every one patched, and no
+        # query rebuilt (what 2 of 40 of the bench's changes did before).
+        assert planner.rebuilds == {"scheduled": 0, "refused": 0, "stale": 0, "shape": 0}
+    assert patched_any >= 30  # the rest changed nothing (a box where the map was blocked)
     # Lengths against a fresh build (measured: median 1.00, p95 1.14-1.20): a patch joins the
     # rims of the change by grid paths, and a removed box's room is used only where an edge
     # crosses it, until the next rebuild.
@@ -74,19 +78,124 @@ def test_changed_box() -> None:
     assert patch.changed_box(a, b) == (3, 7, 10, 21)
 
 
-def test_a_big_change_rebuilds_and_one_opening_a_wall_too() -> None:
+def test_a_big_change_rebuilds() -> None:
     free = np.ones((200, 200), dtype=bool)
-    free[:, 100:102] = False  # two rooms, no door
+    free[:, 100:102] = False
     planner = GridPlanner(free)
-    assert not planner.plan((10, 10), (190, 10)).found
-    door = free.copy()
-    door[50:60, 100:102] = True  # a door: two regions become one
-    assert planner.update(door) == "rebuilt"
-    assert planner.plan((10, 10), (190, 10)).found
-    big = door.copy()
+    big = free.copy()
     big[100:200, 0:100] = False
     assert planner.update(big) == "rebuilt"
+    assert planner.rebuilds["refused"] == 1
     assert planner.update(big) == "unchanged"
+
+
+@pytest.mark.parametrize("required", [0.0, 3.0])
+def test_a_door_that_opens_and_closes_is_patched(required: float) -> None:
+    """Two regions become one (a door opens in a wall) and one becomes two again: both patched,
+    the regions relabelled and the roadmaps bridged, and no query rebuilds."""
+    free = np.ones((200, 200), dtype=bool)
+    free[:, 100:102] = False  # two rooms, no door
+    planner = GridPlanner(free, required)
+    assert not planner.plan((10, 10), (190, 10)).found
+    door = free.copy()
+    door[50:60, 100:102] = True
+    assert planner.update(door) == "patched"
+    a, b = planner.plan((10, 10), (190, 10)), GridPlanner(door, required).plan((10, 10), (190, 10))
+    assert a.found and b.found
+    assert path_is_valid(planner.roadmap.free[1:-1, 1:-1], a.points)
+    assert a.length <= b.length * 1.05
+    assert planner.update(free) == "patched"  # the door shuts again
+    assert not planner.plan((10, 10), (190, 10)).found
+    assert planner.plan((10, 10), (90, 190)).found and planner.plan((110, 5), (190, 190)).found
+    assert planner.rebuilds == {"scheduled": 0, "refused": 0, "stale": 0, "shape": 0}
+
+
+def like_fresh(planner: GridPlanner, free: np.ndarray, rng: np.random.Generator, pairs: int,
+               ratios: list[float]) -> None:  # fmt: skip
+    """The patched planner answers as a planner built afresh on `free`: the same free cells,
+    the same free regions (as a partition), a path exactly when there is one, every path valid;
+    the lengths against the fresh one's go to `ratios`."""
+    fresh = GridPlanner(free, planner.required)
+    assert np.array_equal(planner.roadmap.free, fresh.roadmap.free)
+    grown = fresh.roadmap.free[1:-1, 1:-1]
+    mine, theirs = planner.index.region, fresh.index.region
+    both = mine.astype(np.int64) * (int(theirs.max()) + 1) + theirs  # a bijection: as many
+    assert np.unique(both).size == np.unique(mine).size == np.unique(theirs).size  # as either
+    cells = np.argwhere(grown)
+    for _ in range(pairs):
+        (r0, c0), (r1, c1) = cells[rng.integers(len(cells), size=2)]
+        s, g = (int(c0), int(r0)), (int(c1), int(r1))
+        a, b = planner.plan(s, g), fresh.plan(s, g)
+        assert a.found == b.found, (s, g)
+        if a.found:
+            assert path_is_valid(grown, a.points), (s, g)
+            ratios.append(a.length / max(b.length, 1e-9))
+
+
+@pytest.mark.parametrize(
+    ("name", "required", "sides"),
+    [("8room_000", 0.0, (2, 8)), ("8room_003", 0.0, (2, 8)), ("room 640x480", 17.5, (15, 40))],
+)
+def test_boxes_on_real_maps_all_patched(name: str, required: float, sides: tuple[int, int]) -> None:
+    """Real maps: Moving AI's 8room (tests/data: rooms 7 cells wide, doors of a cell or two) for
+    a point robot, and the bench's 640x480 room for the nightstand (17.5 cells of clearance).
+    Boxes appear on paths and stay, others go, some in doorways (a region splits, two join);
+    every change is patched, none rebuilds, not even in a query, and every answer is a fresh
+    build's."""
+    if name.startswith("8room"):
+        free = movingai.load_map(f"{MOVINGAI}/{name}.map")
+    else:
+        from bench.planning import room_mask
+
+        free = room_mask()
+    rng = np.random.default_rng(11)
+    planner = GridPlanner(free, required)
+    boxes: list[tuple[int, int, int]] = []
+    ratios: list[float] = []
+    now = free.copy()
+    for step in range(24):
+        if boxes and rng.random() < 0.4:  # one goes
+            y, x, side = boxes.pop(int(rng.integers(len(boxes))))
+            now = now.copy()
+            now[y : y + side, x : x + side] = free[y : y + side, x : x + side]
+        else:  # one appears on a path
+            cells = np.argwhere(planner.roadmap.free[1:-1, 1:-1])
+            for _ in range(50):
+                (r0, c0), (r1, c1) = cells[rng.integers(len(cells), size=2)]
+                path = planner.plan((int(c0), int(r0)), (int(c1), int(r1)))
+                if path.found and path.length > 40:
+                    break
+            k = len(path.points) // 2  # the middle of the middle segment
+            x, y = ((path.points[k - 1] + path.points[k]) / 2).astype(int)
+            side = int(rng.integers(*sides))
+            y, x = (
+                int(np.clip(y - side // 2, 0, free.shape[0] - 1 - side)),
+                int(np.clip(x - side // 2, 0, free.shape[1] - 1 - side)),
+            )
+            boxes.append((y, x, side))
+            now = now.copy()
+            now[y : y + side, x : x + side] = False
+        assert planner.update(now) == "patched", step
+        like_fresh(planner, now, rng, 6, ratios)
+    assert planner.rebuilds == {"scheduled": 0, "refused": 0, "stale": 0, "shape": 0}
+    assert float(np.median(ratios)) <= 1.02
+    assert float(np.percentile(ratios, 95)) <= 1.35
+
+
+def test_the_bench_changes_that_fell_back_are_patched() -> None:
+    """The bench's small changes (bench/planning.py: the 640x480 room, a 0.5 m box on the
+    nightstand's path appears then goes, seed 1): two of them used to rebuild, one a box whose
+    edges jumped across the window's rim, one the box that closed the only way the roadmap
+    knew (a door the last rebuild did not go through); now only the scheduled rebuild (every
+    32nd patch) is one, and a query never is."""
+    from bench.planning import CELL, ROBOT, random_pairs, room_mask
+
+    free = room_mask()
+    got = bench_cli.small_changes(free, random_pairs(free, 40, 5), ROBOT / CELL, 20, 25, seed=1)
+    assert got["update_changes"] == 40
+    assert got["update_rebuilt_refused"] == 0 and got["update_rebuilt_stale"] == 0
+    assert got["update_rebuilt"] == got["update_rebuilt_scheduled"] <= 1
+    assert got["update_invalid_paths"] == 0
 
 
 @pytest.mark.parametrize("required", [0.0, 3.0])

@@ -173,6 +173,9 @@ def small_changes(
         "update_box_cells": box,
         "update_patched": how.count("patched"),
         "update_rebuilt": how.count("rebuilt"),
+        # Why (planner.rebuilds): every PATCHES_BEFORE_REBUILD-th patch is a rebuild by design;
+        # "refused" and "stale" are changes the patch could not take.
+        **{f"update_rebuilt_{k}": v for k, v in planner.rebuilds.items() if k != "shape"},
         "update_blocked_paths": int(blocked_paths),
         "update_invalid_paths": bad,
     }

@@ -5,17 +5,27 @@ the robot's clearance (window W), and only that window's clearance up to the rob
 
 - the distance transform is redone on W grown once more (so W sees every obstacle that matters),
   and the free cells, clearance and line-of-sight rows and columns through W are rewritten;
-- every roadmap edge that enters W is cut where it enters and where it leaves: the parts outside
-  stay as edges to new nodes on W's rim ("crossings"), and the crossings whose waves meet are
-  joined by shortest grid paths inside W (one small Dijkstra from all of them at once), which
-  become edges;
-- nodes inside W are no longer joined to; free regions are kept as they were;
-- a change that only frees cells keeps the roadmap as it is: every edge stays clear.
+- every roadmap edge that enters W is cut where it enters and where it leaves (an edge's straight
+  step across W that the change blocks, a bridge's, at the step's two ends): the parts outside
+  stay as edges to new nodes on W's rim ("crossings"; live nodes just outside W are crossings
+  too), and the crossings whose waves meet are joined by shortest grid paths inside W (one
+  Dijkstra from all of them at once, compiled: kernels.grid_joins), which become edges;
+- crossings W cannot join (a box closes the way between them) are joined outside it, if the free
+  cells join them at all, by the bridges' waves a build uses (`_rejoin`); if not, the change
+  split their region and the pieces are labelled anew.  W is remembered ("holes"), and a later
+  change that frees cells there cuts it again, so the way through comes back;
+- freed cells take their region; freed cells that join two regions or more (a door opens) join
+  their labels, and the two roadmaps are bridged;
+- nodes inside W are no longer joined to;
+- a change that only frees cells within one region keeps the roadmap as it is: every edge stays
+  clear.
 
-What this leaves out, `patch` refuses (returns False) and the planner rebuilds instead: a change
-that frees cells touching two free regions (two regions become one), a change too big to be
-small (PATCH_MAX_SIDE), or too many crossings.  Clearance outside the band the robot needs is not
-recomputed: `clearance_exact` says up to where it is exact.
+So free regions stay exact (a patched planner answers "no path" between regions itself), and each
+region's roadmap stays one piece.  What this leaves out, `patch` refuses (returns False) and the
+planner rebuilds instead: a change too big to be small (PATCH_MAX_SIDE, or windows grown past
+PATCH_MAX_WINDOW by earlier ones), too many crossings, or freed cells that join no region (a new
+region).  Clearance outside the band the robot needs is not recomputed: `clearance_exact` says up
+to where it is exact.
 """
 
 from __future__ import annotations
@@ -83,13 +93,14 @@ def patch(ix: QueryIndex, free: np.ndarray, box: tuple[int, int, int, int]) -> b
     was = rm.free[wy0:wy1, wx0:wx1]
     freed = cfree & ~was
     region = ix.region.reshape(hp, wp)
+    label = joined = None
     if freed.any():
-        # Freed cells must all join one existing region; else regions merge: rebuild.
-        grown = cv2.dilate(freed.view(np.uint8), np.ones((3, 3), np.uint8)).view(bool)
-        touching = np.unique(region[wy0:wy1, wx0:wx1][grown & was])
-        touching = touching[touching > 0]
-        if touching.size != 1:
-            return False
+        # The freed cells' regions: each free piece of the window (and the ring round it, whose
+        # cells do not change) that holds freed cells takes the region of its other cells; a
+        # piece holding cells of two regions or more joins them (a door opens).
+        label, joined = _freed_regions(region, rm.free, cfree, freed, (wy0, wy1, wx0, wx1))
+        if label is None:
+            return False  # freed cells that join no region: a new region, rebuilt
     # The clearance: exact below the band the robot needs (+ 1 cell), a lower bound above it.
     band = rm.required + 1.0
     old_clear = rm.clearance[wy0:wy1, wx0:wx1]
@@ -98,8 +109,10 @@ def patch(ix: QueryIndex, free: np.ndarray, box: tuple[int, int, int, int]) -> b
     lost = bool((was & ~cfree).any())
     was[:] = cfree
     region[wy0:wy1, wx0:wx1][~cfree] = 0
-    if freed.any():
-        region[wy0:wy1, wx0:wx1][freed] = touching[0]
+    if label is not None:
+        if joined is not None:  # one label for regions that are one now, over the whole grid
+            region[:] = joined[region]
+        region[wy0:wy1, wx0:wx1][freed] = label[freed]
     ix.sight.refresh(rm.free, (wy0, wy1, wx0, wx1))
     # A change that only frees cells (an obstacle goes) leaves every roadmap edge clear and the
     # regions joined as they were: the roadmap stays, and string pulling, which checks segments
@@ -114,10 +127,65 @@ def patch(ix: QueryIndex, free: np.ndarray, box: tuple[int, int, int, int]) -> b
     if cut and (max(win[1] - win[0], win[3] - win[2]) > PATCH_MAX_WINDOW
                 or not _cut_roadmap(ix, win)):  # fmt: skip
         return False  # the grids are new already: the caller rebuilds the roadmap from them
+    if joined is not None:
+        _rejoin(ix)  # the joined regions' roadmaps, one piece each, are joined by bridges
     ix.clearance_exact = min(ix.clearance_exact, band)
     ix.patches += 1
     ix.patch_ms = (time.perf_counter() - t0) * 1e3
     return True
+
+
+def _freed_regions(
+    region: np.ndarray,
+    free: np.ndarray,
+    cfree: np.ndarray,
+    freed: np.ndarray,
+    win: tuple[int, int, int, int],
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The region label of each freed cell of the window (an array over the window), and, when
+    the freed cells join regions, the new label of every old one; (None, None) when some freed
+    cells join no region at all.  `free` is the old grid outside the window."""
+    wy0, wy1, wx0, wx1 = win
+    hp, wp = free.shape
+    # The window and a ring of cells round it (clipped to the grid), the window's cells new.
+    gy0, gy1, gx0, gx1 = max(wy0 - 1, 0), min(wy1 + 1, hp), max(wx0 - 1, 0), min(wx1 + 1, wp)
+    grid = free[gy0:gy1, gx0:gx1].copy()
+    oy, ox = wy0 - gy0, wx0 - gx0
+    grid[oy : oy + cfree.shape[0], ox : ox + cfree.shape[1]] = cfree
+    new = np.zeros(grid.shape, dtype=bool)
+    new[oy : oy + cfree.shape[0], ox : ox + cfree.shape[1]] = freed
+    n, lab = cv2.connectedComponents(grid.view(np.uint8), connectivity=4, ltype=cv2.CV_32S)
+    old = region[gy0:gy1, gx0:gx1]
+    known = grid & ~new  # free before and still: their labels hold
+    per = np.zeros(n, dtype=np.int64)  # each piece's region
+    sets = []
+    for k in np.unique(lab[new]).tolist():
+        labels = np.unique(old[known & (lab == k)])
+        labels = labels[labels > 0]
+        if labels.size == 0:
+            return None, None
+        per[k] = labels[0]
+        if labels.size > 1:
+            sets.append(labels.tolist())
+    mapping = None
+    if sets:
+        # Regions joined by one piece or through another's: each set of them as its lowest.
+        mapping = np.arange(int(region.max()) + 1, dtype=region.dtype)
+        for labels in sets:
+            roots = [_root(mapping, x) for x in labels]
+            low = min(roots)
+            for r in roots:
+                mapping[r] = low
+        for x in range(mapping.size):
+            mapping[x] = _root(mapping, x)
+        per = mapping[per]
+    return per[lab][oy : oy + cfree.shape[0], ox : ox + cfree.shape[1]], mapping
+
+
+def _root(mapping: np.ndarray, x: int) -> int:
+    while mapping[x] != x:
+        x = int(mapping[x])
+    return x
 
 
 def _merge_holes(

@@ -50,6 +50,10 @@ class GridPlanner:
 
     def __init__(self, free: np.ndarray, required: float = 0.0) -> None:
         self.required = required
+        # Rebuilds after the first build, by cause: "scheduled" (every PATCHES_BEFORE_REBUILD
+        # patches), "refused" (a change patch.py does not patch), "stale" (a query a patched
+        # index could not answer), "shape" (a map of another size).
+        self.rebuilds = {"scheduled": 0, "refused": 0, "stale": 0, "shape": 0}
         self._build(np.array(free, dtype=bool))
 
     def _build(self, free: np.ndarray) -> None:
@@ -65,14 +69,19 @@ class GridPlanner:
         """A new map: "unchanged", "patched" (a small change, see patch.py) or "rebuilt"."""
         free = np.array(free, dtype=bool)
         if free.shape != self.shape:
+            self.rebuilds["shape"] += 1
             self._build(free)
             return "rebuilt"
         box = patch.changed_box(self._input, free)
         if box is None:
             return "unchanged"
         self._input = free
-        if self.index.patches < PATCHES_BEFORE_REBUILD and patch.patch(self.index, free, box):
+        if self.index.patches >= PATCHES_BEFORE_REBUILD:
+            self.rebuilds["scheduled"] += 1
+        elif patch.patch(self.index, free, box):
             return "patched"
+        else:
+            self.rebuilds["refused"] += 1
         self._build(free)
         return "rebuilt"
 
@@ -106,6 +115,7 @@ class GridPlanner:
         if best is None and self.index.patches:
             # A patch may have cut a region's roadmap away (a pocket it left without one):
             # never answer "no path" from a patched index within one region.
+            self.rebuilds["stale"] += 1
             self._build(self._input)
             return self.plan(start, goal)
         if best is None:
