@@ -411,6 +411,10 @@ def spans(maps: dict) -> None:
 
 def main() -> int:
     print("# planning: each figure next to its baseline from this run; last column = ratio")
+    # As the room gateway does at start-up: freed pages are kept for the next planner's arrays
+    # (the baselines, skeletonize's too, run with the same allocator).
+    kept = voronoi.keep_freed_pages()
+    print(f"# allocator keeps freed pages (voronoi.keep_freed_pages): {'yes' if kept else 'no'}")
     results: dict = {}
     bench_new_map(results)
     bench_small_change(results)

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from . import movingai
+from . import movingai, voronoi
 from .planner import GridPlanner
 
 CHANGES = 20
@@ -248,6 +248,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def main_args(args: argparse.Namespace) -> int:
+    voronoi.keep_freed_pages()  # as the room gateway does: builds reuse freed pages
     try:
         for row in run(args.map, args.scen, args.limit, args.robot_radius, args.changes,
                        args.box, args.builds):  # fmt: skip

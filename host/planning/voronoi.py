@@ -18,6 +18,8 @@ This replaces iterative thinning of the whole free space (Murali et al.'s chamfe
 
 from __future__ import annotations
 
+import ctypes
+import sys
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -75,6 +77,35 @@ def scratch(name: str, shape: tuple[int, ...], dtype) -> np.ndarray:
     if a is None or a.shape != shape or a.dtype != dtype:
         a = bufs[name] = np.empty(shape, dtype=dtype)
     return a
+
+
+# glibc's malloc: allocations up to this size come from the heap, whose freed memory is kept
+# (up to KEEP_FREED), not handed back to the system.
+HEAP_MAX = 32 << 20  # bytes: glibc's largest mmap threshold on a 64-bit machine
+KEEP_FREED = 512 << 20
+
+
+def keep_freed_pages() -> bool:
+    """Have the process's allocator keep freed memory for its next allocations (glibc only;
+    True if it took): what a process that builds planner after planner calls at start-up.
+
+    A build's grid-sized arrays that a planner keeps (clearance, free cells, regions, sight
+    tables, cell tables: some 5 MB on 640x480) cannot be `scratch`: the last planner may still
+    be in use.  With glibc's default thresholds, arrays that big come from fresh mappings of
+    the system, so the build pays a page fault for each 4 kB it touches: measured 800-1300 a
+    build on the bench's 640x480 room, 2-3 ms of a 10 ms build.  Set here, they reuse the pages
+    the last planners freed.  Process-wide, and not undone: memory freed stays with the process
+    (its peak is unchanged)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:  # not glibc (musl, ...)
+        return False
+    m_trim_threshold, m_mmap_threshold = -1, -3  # malloc.h
+    return bool(libc.mallopt(m_mmap_threshold, HEAP_MAX)) and bool(
+        libc.mallopt(m_trim_threshold, KEEP_FREED)
+    )
 
 
 def _components(blocked: np.ndarray, comp: np.ndarray) -> np.ndarray:

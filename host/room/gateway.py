@@ -33,6 +33,7 @@ from host import logs
 from host.boards.session import READY, StateChanged, Telemetry
 from host.gateway.service import Service
 from host.planning import kernels as planning_kernels
+from host.planning import voronoi as planning_voronoi
 from host.planning.dynamic import PathKeeper
 from host.planning.grid import GridFrame
 from host.planning.metric import MetricPath
@@ -542,7 +543,10 @@ class RoomGateway:
 
     def _warm_planner(self) -> None:
         """The planner's compiled loops loaded on a worker now (compiled, on a cold cache:
-        seconds of a worker's time), not in the first plan; a plan meanwhile waits for them."""
+        seconds of a worker's time), not in the first plan; a plan meanwhile waits for them.
+        And the allocator keeps freed pages: each new map's planner reuses the last one's
+        (voronoi.keep_freed_pages), not thousands of fresh pages a build."""
+        planning_voronoi.keep_freed_pages()
         t0 = time.perf_counter()
 
         def ready(_r: object) -> None:
