@@ -79,10 +79,12 @@ def scratch(name: str, shape: tuple[int, ...], dtype) -> np.ndarray:
     return a
 
 
-# glibc's malloc: allocations up to this size come from the heap, whose freed memory is kept
-# (up to KEEP_FREED), not handed back to the system.
-HEAP_MAX = 32 << 20  # bytes: glibc's largest mmap threshold on a 64-bit machine
-KEEP_FREED = 512 << 20
+# glibc's malloc: allocations below HEAP_MAX come from the heap, whose freed memory is kept (up
+# to KEEP_FREED at its top), not handed back to the system.  4 MB: every array of a 640x480
+# build (the largest, the sight tables, 2.4 MB); a 1024x1024 map's bigger ones still get
+# mappings of their own, so what a process peaks at grows little.
+HEAP_MAX = 4 << 20
+KEEP_FREED = 64 << 20
 
 
 def keep_freed_pages() -> bool:
@@ -94,8 +96,8 @@ def keep_freed_pages() -> bool:
     be in use.  With glibc's default thresholds, arrays that big come from fresh mappings of
     the system, so the build pays a page fault for each 4 kB it touches: measured 800-1300 a
     build on the bench's 640x480 room, 2-3 ms of a 10 ms build.  Set here, they reuse the pages
-    the last planners freed.  Process-wide, and not undone: memory freed stays with the process
-    (its peak is unchanged)."""
+    the last planners freed.  Process-wide, and not undone: up to KEEP_FREED of freed memory
+    stays with the process."""
     if not sys.platform.startswith("linux"):
         return False
     try:
