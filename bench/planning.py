@@ -246,7 +246,9 @@ def bench_small_change(results: dict) -> None:
     rebuild, rebuild_cpu = med([t for t, _ in rb]), med([c for _, c in rb])
     astar_ms, astar_cpu = med([t for t, _ in asr]), med([c for _, c in asr])
     print(f"# small change on 640x480 (robot {ROBOT:.2f} m): a {box}-cell box appears on the "
-          f"path, then goes; {upd['update_changes']} changes, {upd['update_patched']} patched, "
+          f"path, then goes; {upd['update_changes']} changes, {upd['update_patched']} patched "
+          f"(rebuilt: {upd['update_rebuilt_scheduled']} on schedule, "
+          f"{upd['update_rebuilt_refused']} refused, {upd['update_rebuilt_stale']} in a query), "
           f"{upd['update_blocked_paths']} paths blocked, {upd['update_invalid_paths']} "
           "invalid")  # fmt: skip
     line("update + replan (median)", upd["update_ms"], rebuild, "full rebuild + replan")
@@ -275,6 +277,11 @@ def bench_small_change(results: dict) -> None:
     bench_results.figure("planning.update_changes", upd["update_changes"], "changes")
     bench_results.figure("planning.update_patched", upd["update_patched"], "changes",
                          label="patched in (the rest rebuilt)")  # fmt: skip
+    for why, label in (("scheduled", "rebuilt on schedule (every 32nd patch)"),
+                       ("refused", "rebuilt: a change the patch did not take"),
+                       ("stale", "rebuilt in a query a patched index failed")):  # fmt: skip
+        bench_results.figure(f"planning.update_rebuilt_{why}", upd[f"update_rebuilt_{why}"],
+                             "changes", label=label)  # fmt: skip
     bench_results.figure("planning.update_blocked_paths", upd["update_blocked_paths"], "paths")
     bench_results.figure("planning.update_invalid_paths", upd["update_invalid_paths"], "paths")
     # The baselines as figures of their own too, so the README can quote them.
