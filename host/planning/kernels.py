@@ -317,9 +317,15 @@ def edt_rows(near_row, required, clearance, feat, cfree, y0, y1):  # pragma: no 
 
 
 @njit(cache=True, nogil=True)
-def pixel_features(labels, zeros):  # pragma: no cover - compiled
-    """In place: cv2's pixel labels (label k: the k-th blocked cell in raster order, from 1)
-    to the flat index of that cell."""
+def pixel_features(labels, free, zeros):  # pragma: no cover - compiled
+    """In place: cv2's pixel labels (label k: the k-th blocked cell of `free` in raster order,
+    from 1) to the flat index of that cell; `zeros` (as large as the grid) is work space."""
+    fl = free.ravel()
+    n = 0
+    for c in range(fl.size):  # the blocked cells in raster order (numpy's flatnonzero: 3x this)
+        if fl[c] == 0:
+            zeros[n] = c
+            n += 1
     lb = labels.ravel()
     for c in range(lb.size):
         lb[c] = zeros[lb[c] - 1]

@@ -147,8 +147,8 @@ class Transform:
         self.clearance = cv2.threshold(
             cv2.subtract(dist, 0.5, dst=dist), 0.0, 0.0, cv2.THRESH_TOZERO, dst=dist
         )[1]
-        self.comp, zeros = _point_side(free_u8, scratch("comp", (h, w), np.int32))
-        kernels.pixel_features(labels, zeros)
+        self.comp = _components(_blocked(free_u8), scratch("comp", (h, w), np.int32))
+        kernels.pixel_features(labels, free_u8, scratch("zeros", (h * w,), np.int32))
         self.feat = labels
         self.free = free_u8
 
@@ -170,12 +170,6 @@ class Transform:
         if rows_f is not None:
             rows_f.result()
         self.comp = None
-
-
-def _point_side(free_u8: np.ndarray, comp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The blocked cells' components (into comp) and their flat indices in raster order."""
-    blocked = _blocked(free_u8)
-    return _components(blocked, comp), np.flatnonzero(blocked).astype(np.int32)
 
 
 def _blocked(free_u8: np.ndarray) -> np.ndarray:
