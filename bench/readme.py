@@ -89,6 +89,8 @@ SPEC: dict[str, str] = {
     "30 s": "the maintained background's learning time (UpkeepConfig.absorb_s)",
     "90 s": "the maintained background's motion memory; the demo's length",
     "5 cm": "the planner's margin around the robot",
+    "arrays below 4 MB from the heap": "voronoi.HEAP_MAX (keep_freed_pages' malloc setting)",
+    "up to 64 MB of freed memory kept": "voronoi.KEEP_FREED (keep_freed_pages' malloc setting)",
     "15 %": "PathKeeper's shorter-path threshold",
     "50 ms": "the room loop's stall budget and its tick",
     "12 cm": "the IR touch's distance",
