@@ -317,6 +317,29 @@ def edt_rows(near_row, required, clearance, feat, cfree, y0, y1):  # pragma: no 
 
 
 @njit(cache=True, nogil=True)
+def edt_rows_shared(  # pragma: no cover - compiled
+    near_row, required, clearance, feat, cfree, chunk, claimed, backwards
+):
+    """edt_rows over chunks of `chunk` rows that two threads share: one takes them from the top,
+    the other (backwards) from the bottom, each claiming a chunk (claimed[k] = 1) before doing
+    it and stopping at the first one the other has claimed.  Where both claim a chunk at once,
+    both do it: the same values in the same cells.  So neither waits for the other to start: a
+    thread that starts late (a loaded machine) finds the rows done.  Returns how many chunks
+    this thread did."""
+    h = near_row.shape[0]
+    n = claimed.size
+    done = 0
+    for i in range(n):
+        k = n - 1 - i if backwards else i
+        if claimed[k]:
+            break
+        claimed[k] = 1
+        edt_rows(near_row, required, clearance, feat, cfree, k * chunk, min((k + 1) * chunk, h))
+        done += 1
+    return done
+
+
+@njit(cache=True, nogil=True)
 def pixel_features(labels, free, zeros):  # pragma: no cover - compiled
     """In place: cv2's pixel labels (label k: the k-th blocked cell of `free` in raster order,
     from 1) to the flat index of that cell; `zeros` (as large as the grid) is work space."""
@@ -865,6 +888,13 @@ def warm_up() -> None:
           cells.copy(), at, 0, at.copy(), 0)  # fmt: skip
     xy = np.zeros(1, dtype=np.int64)
     nearest_cells(xy, xy, xy, xy, 16, xy.copy(), np.zeros(1))
+    # The exact transform's shared rows (only grids of PARALLEL_MIN cells or more share them).
+    grid = np.zeros((6, 5), dtype=np.uint8)
+    grid[1:5, 1:4] = 1
+    near_row = np.empty((6, 5), dtype=np.int32)
+    edt_columns(grid, near_row)
+    edt_rows_shared(near_row, 1.5, np.empty((6, 5), dtype=np.float32), near_row.copy(),
+                    grid.copy(), 4, np.zeros(2, dtype=np.uint8), False)  # fmt: skip
     box = np.zeros((4, 5), dtype=np.uint8)
     box[1:3, 1:4] = 1
     grid_joins(box.ravel(), 5, np.array([6, 8], dtype=np.int64), np.empty(20),

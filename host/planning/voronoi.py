@@ -45,6 +45,7 @@ FAR_SLACK = 1.0
 
 # Grids smaller than this are done on one thread: a thread hand-off costs ~0.1 ms.
 PARALLEL_MIN = 100_000
+EDT_CHUNK = 16  # rows: the exact transform's second pass is shared in chunks of this many
 _POOL: ThreadPoolExecutor | None = None
 
 
@@ -159,16 +160,20 @@ class Transform:
         self.feat = scratch("feat", (h, w), np.int32)
         self.free = np.empty((h, w), dtype=np.uint8)
         kernels.edt_columns(free_u8, near_row)
-        # Rows are independent: the second half on the worker.
-        mid = h // 2 if parallel else h
-        rows_f = (
-            _pool().submit(kernels.edt_rows, near_row, required, self.clearance, self.feat,
-                           self.free, mid, h)
-            if parallel else None
-        )  # fmt: skip
-        kernels.edt_rows(near_row, required, self.clearance, self.feat, self.free, 0, mid)
-        if rows_f is not None:
-            rows_f.result()
+        if not parallel:
+            kernels.edt_rows(near_row, required, self.clearance, self.feat, self.free, 0, h)
+            self.comp = None
+            return
+        # Rows are independent: chunks of them shared with the worker, which takes them from the
+        # bottom while this thread takes them from the top (kernels.edt_rows_shared).  On a
+        # loaded machine the worker may start late or not at all: this thread does the rest,
+        # and a worker that never started is called off, not waited for.
+        claimed = np.zeros(-(-h // EDT_CHUNK), dtype=np.uint8)
+        args = (near_row, required, self.clearance, self.feat, self.free, EDT_CHUNK, claimed)
+        rows_f = _pool().submit(kernels.edt_rows_shared, *args, True)
+        kernels.edt_rows_shared(*args, False)
+        if not rows_f.cancel():
+            rows_f.result()  # it has started: at most the chunk it is doing is left
         self.comp = None
 
 
