@@ -712,6 +712,41 @@ def nearest_cells(tx, ty, qx, qy, bucket, at, dist):  # pragma: no cover - compi
 
 
 @njit(cache=True, nogil=True)
+def cut_scan(  # pragma: no cover - compiled
+    flat, starts, active, w, wy0, wy1, wx0, wx1, first_in, last_in, jump_at, jump_edge
+):
+    """Where the active edges (cells flat[starts[e]:starts[e + 1]], flat cells of a grid w
+    wide) meet the window rows wy0..wy1-1, columns wx0..wx1-1: first_in[e] / last_in[e] = the
+    first / last place in edge e of a cell inside it (-1: none), and the steps that are no grid
+    move (a bridge's straight segment) whose box meets the window, each as its first cell's
+    flat index (into jump_at) and its edge (jump_edge); returns how many such steps."""
+    nj = 0
+    for e in range(starts.size - 1):
+        first_in[e] = -1
+        last_in[e] = -1
+        if not active[e]:
+            continue
+        lo, hi = starts[e], starts[e + 1]
+        for i in range(lo, hi):
+            r, c = flat[i] // w, flat[i] % w
+            if wy0 <= r < wy1 and wx0 <= c < wx1:
+                if first_in[e] < 0:
+                    first_in[e] = i - lo
+                last_in[e] = i - lo
+            if i + 1 < hi:
+                d = abs(flat[i + 1] - flat[i])
+                if d == 1 or d == w or d == w + 1 or d == w - 1:
+                    continue
+                r1, c1 = flat[i + 1] // w, flat[i + 1] % w
+                if (max(r, r1) >= wy0 and min(r, r1) < wy1 and max(c, c1) >= wx0
+                        and min(c, c1) < wx1):  # fmt: skip
+                    jump_at[nj] = i
+                    jump_edge[nj] = e
+                    nj += 1
+    return nj
+
+
+@njit(cache=True, nogil=True)
 def grid_joins(free, w, src, dist, pred, owner):  # pragma: no cover - compiled
     """The joins between the crossings `src` (flat cells of `free`, a padded window w wide whose
     border is blocked): one Dijkstra from all of them at once over the eight moves (a diagonal
@@ -895,6 +930,10 @@ def warm_up() -> None:
     edt_columns(grid, near_row)
     edt_rows_shared(near_row, 1.5, np.empty((6, 5), dtype=np.float32), near_row.copy(),
                     grid.copy(), 4, np.zeros(2, dtype=np.uint8), False)  # fmt: skip
+    one = np.zeros(1, dtype=np.int64)
+    cut_scan(np.array([6, 7, 20], dtype=np.int64), np.array([0, 3], dtype=np.int64),
+             np.ones(1, dtype=np.bool_), 5, 1, 3, 1, 4, one, one.copy(), np.zeros(3, np.int64),
+             np.zeros(3, np.int64))  # fmt: skip
     box = np.zeros((4, 5), dtype=np.uint8)
     box[1:3, 1:4] = 1
     grid_joins(box.ravel(), 5, np.array([6, 8], dtype=np.int64), np.empty(20),

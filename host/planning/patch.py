@@ -218,25 +218,22 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int]) -> bool:
     wy0, wy1, wx0, wx1 = win
     w = ix.w
     dense = ix.dense
-    flat = dense.flat
-    r, c = np.divmod(flat, w)
-    inside = (r >= wy0) & (r < wy1) & (c >= wx0) & (c < wx1)
-    sizes = np.diff(dense.starts)
-    edge_of = np.repeat(np.arange(sizes.size), sizes)
-    # Steps that are no grid move and that the change blocks: each edge's cut spans them too.
-    ad = np.abs(np.diff(flat))
-    jump = ~((ad == 1) | (ad == w) | (ad == w + 1) | (ad == w - 1))
-    jump &= edge_of[:-1] == edge_of[1:]
-    jump &= ix.active[edge_of[:-1]]
-    j = np.flatnonzero(jump)
-    if j.size:
-        ry, cx = (r[j], r[j + 1]), (c[j], c[j + 1])
-        j = j[(np.maximum(*ry) >= wy0) & (np.minimum(*ry) < wy1)
-              & (np.maximum(*cx) >= wx0) & (np.minimum(*cx) < wx1)]  # fmt: skip
-    if j.size:
-        j = j[~ix.sight.visible(ix.points(flat[j]), ix.points(flat[j + 1]))]
-    hit = np.unique(np.r_[edge_of[inside], edge_of[j]])
-    hit = hit[ix.active[hit]]
+    flat, starts = dense.flat, dense.starts
+    n_edges = starts.size - 1
+    # Each active edge's first and last cell inside the window, and its steps that are no grid
+    # move with a box that meets the window (compiled: kernels.cut_scan); of those, the ones
+    # the change blocks: each edge's cut spans them too.
+    first_in = np.empty(n_edges, dtype=np.int64)
+    last_in = np.empty(n_edges, dtype=np.int64)
+    j = np.empty(flat.size, dtype=np.int64)
+    j_edge = np.empty(flat.size, dtype=np.int64)
+    nj = kernels.cut_scan(flat, starts, ix.active, w, wy0, wy1, wx0, wx1, first_in, last_in, j,
+                          j_edge)  # fmt: skip
+    j, j_edge = j[:nj], j_edge[:nj]
+    if nj:
+        blocked = ~ix.sight.visible(ix.points(flat[j]), ix.points(flat[j + 1]))
+        j, j_edge = j[blocked], j_edge[blocked]
+    hit = np.union1d(np.flatnonzero(first_in >= 0), j_edge)
     # An edge whose cells stay outside may still have a simplified chord across the window:
     # such edges keep their cells and are simplified again on the new map.
     pts, ps = ix.poly.flat, ix.poly.starts
@@ -269,15 +266,15 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int]) -> bool:
         return crossing[cell]
 
     blocked_at: dict[int, list[int]] = {}  # edge -> flat indices of its blocked jumps
-    for i in j.tolist():
-        blocked_at.setdefault(int(edge_of[i]), []).append(i)
+    for i, e in zip(j.tolist(), j_edge.tolist(), strict=True):
+        blocked_at.setdefault(e, []).append(i)
     for e in hit.tolist():
-        lo, hi = int(dense.starts[e]), int(dense.starts[e + 1])
+        lo, hi = int(starts[e]), int(starts[e + 1])
         cells = flat[lo:hi]
-        k = np.flatnonzero(inside[lo:hi])
         # The part before the cut ends at cells[last_kept], the part after starts at
         # cells[next_kept]; a blocked jump at step i keeps both of its cells.
-        last_kept, next_kept = (int(k[0]) - 1, int(k[-1]) + 1) if k.size else (hi - lo, -1)
+        k0, k1 = int(first_in[e]), int(last_in[e])
+        last_kept, next_kept = (k0 - 1, k1 + 1) if k0 >= 0 else (hi - lo, -1)
         for i in blocked_at.get(e, []):
             last_kept, next_kept = min(last_kept, i - lo), max(next_kept, i - lo + 1)
         u, v = int(ix.edge_u[e]), int(ix.edge_v[e])
@@ -346,7 +343,9 @@ def _cut_roadmap(ix: QueryIndex, win: tuple[int, int, int, int]) -> bool:
     # Nodes inside the window are no longer joined to; cells of cut edges inside it neither.
     gone = (nr >= wy0) & (nr < wy1) & (nc >= wx0) & (nc < wx1)
     ix.cell_edge[ix.node_cell[gone]] = -1
-    cut_cells = flat[np.isin(edge_of, hit)]  # the parts outside go to the new edges
+    in_hit = np.zeros(n_edges, dtype=bool)
+    in_hit[hit] = True
+    cut_cells = flat[np.repeat(in_hit, np.diff(starts))]  # the parts outside go to new edges
     ix.cell_edge[cut_cells[np.isin(ix.cell_edge[cut_cells], hit)]] = -1
     ix.active[hit] = False
     ix.node_cell = np.r_[ix.node_cell, np.array(new_nodes, dtype=np.int64)]
