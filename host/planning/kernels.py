@@ -1,9 +1,12 @@
 """Compiled inner loops of a planner query (numba): line of sight, the local search onto the
-roadmap, the climb up the clearance and the node graph's search.
+roadmap, the climb up the clearance and the node graph's search; of a new map's grid passes;
+and of a small change's patch (patch.py: the scan of the edges a window cuts, and the joins of
+its crossings, which replace scipy's Dijkstra over a grid graph built for each patch).
 
 Each replaces a handful of numpy calls or a Python loop whose fixed cost per call (100-150 us a
 line-of-sight batch, measured) was most of what a query cost; each does the same arithmetic in
-the same order as the vectorised code it replaces, so every answer is the same.  `cache=True`
+the same order as the vectorised code it replaces, so every answer is the same (the joins: the
+same lengths; of equally short ways, which one may differ).  `cache=True`
 keeps the machine code on disk (__pycache__): a process compiles once per installed version,
 later ones load it in a fraction of a second.  `warm_up()` loads or compiles them all, so a
 program calls it at start-up rather than paying it in its first query.
