@@ -18,7 +18,9 @@ builds; `voronoi_graph_ms` and `query_index_ms` are its two parts).  `update_ms`
 change: a box of --box cells appears on a problem's path away from its start and goal, the
 planner takes the new map and plans the problem again, then the box goes and the same again
 (median over 2 x --changes).  The `_cpu_ms` figures are the same in CPU time (less inflated by
-a loaded machine; `update_appear_cpu_ms` and `update_go_cpu_ms` split the changes by kind).
+a loaded machine; `update_appear_cpu_ms` and `update_go_cpu_ms` split the changes by kind);
+`update_rebuilt_scheduled`, `_refused` and `_stale` count the changes that were rebuilds, by
+cause (GridPlanner.rebuilds).
 `peak_rss_mb` is the process's peak memory.  Ratios are length
 over the scenario's octile optimum; the planner's paths are any-angle, so a ratio may be below 1.
 A missing or malformed file, or a scenario made for another map, is one line on stderr and exit
