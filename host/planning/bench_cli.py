@@ -18,7 +18,9 @@ builds; `voronoi_graph_ms` and `query_index_ms` are its two parts).  `update_ms`
 change: a box of --box cells appears on a problem's path away from its start and goal, the
 planner takes the new map and plans the problem again, then the box goes and the same again
 (median over 2 x --changes).  The `_cpu_ms` figures are the same in CPU time (less inflated by
-a loaded machine; `update_appear_cpu_ms` and `update_go_cpu_ms` split the changes by kind).
+a loaded machine; `update_appear_cpu_ms` and `update_go_cpu_ms` split the changes by kind);
+`update_rebuilt_scheduled`, `_refused` and `_stale` count the changes that were rebuilds, by
+cause (GridPlanner.rebuilds).
 `peak_rss_mb` is the process's peak memory.  Ratios are length
 over the scenario's octile optimum; the planner's paths are any-angle, so a ratio may be below 1.
 A missing or malformed file, or a scenario made for another map, is one line on stderr and exit
@@ -38,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from . import movingai
+from . import movingai, voronoi
 from .planner import GridPlanner
 
 CHANGES = 20
@@ -173,6 +175,9 @@ def small_changes(
         "update_box_cells": box,
         "update_patched": how.count("patched"),
         "update_rebuilt": how.count("rebuilt"),
+        # Why (planner.rebuilds): every PATCHES_BEFORE_REBUILD-th patch is a rebuild by design;
+        # "refused" and "stale" are changes the patch could not take.
+        **{f"update_rebuilt_{k}": v for k, v in planner.rebuilds.items() if k != "shape"},
         "update_blocked_paths": int(blocked_paths),
         "update_invalid_paths": bad,
     }
@@ -245,6 +250,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def main_args(args: argparse.Namespace) -> int:
+    voronoi.keep_freed_pages()  # as the room gateway does: builds reuse freed pages
     try:
         for row in run(args.map, args.scen, args.limit, args.robot_radius, args.changes,
                        args.box, args.builds):  # fmt: skip

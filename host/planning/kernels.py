@@ -1,9 +1,12 @@
 """Compiled inner loops of a planner query (numba): line of sight, the local search onto the
-roadmap, the climb up the clearance and the node graph's search.
+roadmap, the climb up the clearance and the node graph's search; of a new map's grid passes;
+and of a small change's patch (patch.py: the scan of the edges a window cuts, and the joins of
+its crossings, which replace scipy's Dijkstra over a grid graph built for each patch).
 
 Each replaces a handful of numpy calls or a Python loop whose fixed cost per call (100-150 us a
 line-of-sight batch, measured) was most of what a query cost; each does the same arithmetic in
-the same order as the vectorised code it replaces, so every answer is the same.  `cache=True`
+the same order as the vectorised code it replaces, so every answer is the same (the joins: the
+same lengths; of equally short ways, which one may differ).  `cache=True`
 keeps the machine code on disk (__pycache__): a process compiles once per installed version,
 later ones load it in a fraction of a second.  `warm_up()` loads or compiles them all, so a
 program calls it at start-up rather than paying it in its first query.
@@ -317,9 +320,38 @@ def edt_rows(near_row, required, clearance, feat, cfree, y0, y1):  # pragma: no 
 
 
 @njit(cache=True, nogil=True)
-def pixel_features(labels, zeros):  # pragma: no cover - compiled
-    """In place: cv2's pixel labels (label k: the k-th blocked cell in raster order, from 1)
-    to the flat index of that cell."""
+def edt_rows_shared(  # pragma: no cover - compiled
+    near_row, required, clearance, feat, cfree, chunk, claimed, backwards
+):
+    """edt_rows over chunks of `chunk` rows that two threads share: one takes them from the top,
+    the other (backwards) from the bottom, each claiming a chunk (claimed[k] = 1) before doing
+    it and stopping at the first one the other has claimed.  Where both claim a chunk at once,
+    both do it: the same values in the same cells.  So neither waits for the other to start: a
+    thread that starts late (a loaded machine) finds the rows done.  Returns how many chunks
+    this thread did."""
+    h = near_row.shape[0]
+    n = claimed.size
+    done = 0
+    for i in range(n):
+        k = n - 1 - i if backwards else i
+        if claimed[k]:
+            break
+        claimed[k] = 1
+        edt_rows(near_row, required, clearance, feat, cfree, k * chunk, min((k + 1) * chunk, h))
+        done += 1
+    return done
+
+
+@njit(cache=True, nogil=True)
+def pixel_features(labels, free, zeros):  # pragma: no cover - compiled
+    """In place: cv2's pixel labels (label k: the k-th blocked cell of `free` in raster order,
+    from 1) to the flat index of that cell; `zeros` (as large as the grid) is work space."""
+    fl = free.ravel()
+    n = 0
+    for c in range(fl.size):  # the blocked cells in raster order (numpy's flatnonzero: 3x this)
+        if fl[c] == 0:
+            zeros[n] = c
+            n += 1
     lb = labels.ravel()
     for c in range(lb.size):
         lb[c] = zeros[lb[c] - 1]
@@ -679,6 +711,182 @@ def nearest_cells(tx, ty, qx, qy, bucket, at, dist):  # pragma: no cover - compi
         dist[q] = math.sqrt(best)
 
 
+# -- a small change patched in (patch.py) -------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def cut_scan(  # pragma: no cover - compiled
+    flat, starts, active, w, wy0, wy1, wx0, wx1, first_in, last_in, jump_at, jump_edge
+):
+    """Where the active edges (cells flat[starts[e]:starts[e + 1]], flat cells of a grid w
+    wide) meet the window rows wy0..wy1-1, columns wx0..wx1-1: first_in[e] / last_in[e] = the
+    first / last place in edge e of a cell inside it (-1: none), and the steps that are no grid
+    move (a bridge's straight segment) whose box meets the window, each as its first cell's
+    flat index (into jump_at) and its edge (jump_edge); returns how many such steps."""
+    nj = 0
+    for e in range(starts.size - 1):
+        first_in[e] = -1
+        last_in[e] = -1
+        if not active[e]:
+            continue
+        lo, hi = starts[e], starts[e + 1]
+        for i in range(lo, hi):
+            r, c = flat[i] // w, flat[i] % w
+            if wy0 <= r < wy1 and wx0 <= c < wx1:
+                if first_in[e] < 0:
+                    first_in[e] = i - lo
+                last_in[e] = i - lo
+            if i + 1 < hi:
+                d = abs(flat[i + 1] - flat[i])
+                if d == 1 or d == w or d == w + 1 or d == w - 1:
+                    continue
+                r1, c1 = flat[i + 1] // w, flat[i + 1] % w
+                if (max(r, r1) >= wy0 and min(r, r1) < wy1 and max(c, c1) >= wx0
+                        and min(c, c1) < wx1):  # fmt: skip
+                    jump_at[nj] = i
+                    jump_edge[nj] = e
+                    nj += 1
+    return nj
+
+
+@njit(cache=True, nogil=True)
+def grid_joins(free, w, src, dist, pred, owner):  # pragma: no cover - compiled
+    """The joins between the crossings `src` (flat cells of `free`, a padded window w wide whose
+    border is blocked): one Dijkstra from all of them at once over the eight moves (a diagonal
+    needs both cells beside it free; lengths 1 and sqrt 2), so each cell learns its nearest
+    crossing (owner: its index in src), its distance and the cell before it (pred, -1 at a
+    crossing); then, for every two crossings whose cells touch across a valid move, the
+    cheapest such move.  What patch._joins did with scipy's dijkstra over `grid_graph`.
+
+    Returns (a, b, starts, cells): join k runs from src[a[k]] to src[b[k]] (a < b) over
+    cells[starts[k]:starts[k + 1]], ordered by (a, b)."""
+    n = free.size
+    m = src.size
+    dist[:] = np.inf
+    pred[:] = -1
+    owner[:] = -1
+    done = np.zeros(n, dtype=np.bool_)
+    offs = np.array([1, -1, w, -w, w + 1, w - 1, -w + 1, -w - 1])
+    side1 = np.array([0, 0, 0, 0, 1, -1, 1, -1])
+    side2 = np.array([0, 0, 0, 0, w, w, -w, -w])
+    step = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
+    cap = 8 * n + m + 1
+    heap_d = np.empty(cap)
+    heap_v = np.empty(cap, dtype=np.int64)
+    size = 0
+    for i in range(m):
+        c = src[i]
+        if owner[c] >= 0:
+            continue
+        dist[c] = 0.0
+        owner[c] = i
+        heap_d[size], heap_v[size] = 0.0, c
+        size += 1  # all keys 0: already a heap
+    while size:
+        d, v = heap_d[0], heap_v[0]
+        size -= 1
+        ld, lv = heap_d[size], heap_v[size]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and heap_d[c + 1] < heap_d[c]:
+                c += 1
+            if heap_d[c] >= ld:
+                break
+            heap_d[i], heap_v[i] = heap_d[c], heap_v[c]
+            i = c
+        heap_d[i], heap_v[i] = ld, lv
+        if done[v]:
+            continue
+        done[v] = True
+        for k in range(8):
+            u = v + offs[k]
+            if not free[u] or done[u]:
+                continue
+            if k >= 4 and not (free[v + side1[k]] and free[v + side2[k]]):
+                continue
+            nd = d + step[k]
+            if nd >= dist[u]:
+                continue
+            dist[u] = nd
+            pred[u] = v
+            owner[u] = owner[v]
+            i = size
+            size += 1
+            while i > 0:
+                p = (i - 1) >> 1
+                if heap_d[p] <= nd:
+                    break
+                heap_d[i], heap_v[i] = heap_d[p], heap_v[p]
+                i = p
+            heap_d[i], heap_v[i] = nd, u
+    # The cheapest meeting of each pair of crossings: a move between two cells they own (the
+    # four forward moves: a move is found from either of its cells).
+    best = np.full((m, m), np.inf)
+    bx = np.full((m, m), -1, dtype=np.int64)
+    by = np.full((m, m), -1, dtype=np.int64)
+    for x in range(n):
+        ox = owner[x]
+        if ox < 0:
+            continue
+        for k in (0, 2, 4, 5):
+            y = x + offs[k]
+            if y >= n or not free[y]:
+                continue
+            oy = owner[y]
+            if oy < 0 or oy == ox:
+                continue
+            if k >= 4 and not (free[x + side1[k]] and free[x + side2[k]]):
+                continue
+            cost = dist[x] + step[k] + dist[y]
+            a, b, ca, cb = (ox, oy, x, y) if ox < oy else (oy, ox, y, x)
+            if cost < best[a, b]:
+                best[a, b], bx[a, b], by[a, b] = cost, ca, cb
+    nj = 0
+    total = 0
+    for a in range(m):
+        for b in range(a + 1, m):
+            if bx[a, b] >= 0:
+                nj += 1
+                for end in (bx[a, b], by[a, b]):
+                    c = end
+                    while c >= 0:
+                        total += 1
+                        c = pred[c]
+    ja = np.empty(nj, dtype=np.int64)
+    jb = np.empty(nj, dtype=np.int64)
+    starts = np.zeros(nj + 1, dtype=np.int64)
+    cells = np.empty(total, dtype=np.int64)
+    k = 0
+    at = 0
+    for a in range(m):
+        for b in range(a + 1, m):
+            if bx[a, b] < 0:
+                continue
+            ja[k], jb[k] = a, b
+            # Back from a's side of the meeting to src[a], laid out reversed, then on to src[b].
+            n_a = 0
+            c = bx[a, b]
+            while c >= 0:
+                n_a += 1
+                c = pred[c]
+            c = bx[a, b]
+            for i in range(n_a):
+                cells[at + n_a - 1 - i] = c
+                c = pred[c]
+            at += n_a
+            c = by[a, b]
+            while c >= 0:
+                cells[at] = c
+                at += 1
+                c = pred[c]
+            k += 1
+            starts[k] = at
+    return ja, jb, starts, cells
+
+
 def warm_up() -> None:
     """Load (or compile, on a cold cache) every kernel, with the types the planner passes: a
     few seconds once, not in a query."""
@@ -718,3 +926,18 @@ def warm_up() -> None:
           cells.copy(), at, 0, at.copy(), 0)  # fmt: skip
     xy = np.zeros(1, dtype=np.int64)
     nearest_cells(xy, xy, xy, xy, 16, xy.copy(), np.zeros(1))
+    # The exact transform's shared rows (only grids of PARALLEL_MIN cells or more share them).
+    grid = np.zeros((6, 5), dtype=np.uint8)
+    grid[1:5, 1:4] = 1
+    near_row = np.empty((6, 5), dtype=np.int32)
+    edt_columns(grid, near_row)
+    edt_rows_shared(near_row, 1.5, np.empty((6, 5), dtype=np.float32), near_row.copy(),
+                    grid.copy(), 4, np.zeros(2, dtype=np.uint8), False)  # fmt: skip
+    one = np.zeros(1, dtype=np.int64)
+    cut_scan(np.array([6, 7, 20], dtype=np.int64), np.array([0, 3], dtype=np.int64),
+             np.ones(1, dtype=np.bool_), 5, 1, 3, 1, 4, one, one.copy(), np.zeros(3, np.int64),
+             np.zeros(3, np.int64))  # fmt: skip
+    box = np.zeros((4, 5), dtype=np.uint8)
+    box[1:3, 1:4] = 1
+    grid_joins(box.ravel(), 5, np.array([6, 8], dtype=np.int64), np.empty(20),
+               np.empty(20, dtype=np.int64), np.empty(20, dtype=np.int64))  # fmt: skip

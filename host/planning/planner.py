@@ -50,6 +50,10 @@ class GridPlanner:
 
     def __init__(self, free: np.ndarray, required: float = 0.0) -> None:
         self.required = required
+        # Rebuilds after the first build, by cause: "scheduled" (every PATCHES_BEFORE_REBUILD
+        # patches), "refused" (a change patch.py does not patch), "stale" (a query a patched
+        # index could not answer), "shape" (a map of another size).
+        self.rebuilds = {"scheduled": 0, "refused": 0, "stale": 0, "shape": 0}
         self._build(np.array(free, dtype=bool))
 
     def _build(self, free: np.ndarray) -> None:
@@ -65,14 +69,19 @@ class GridPlanner:
         """A new map: "unchanged", "patched" (a small change, see patch.py) or "rebuilt"."""
         free = np.array(free, dtype=bool)
         if free.shape != self.shape:
+            self.rebuilds["shape"] += 1
             self._build(free)
             return "rebuilt"
         box = patch.changed_box(self._input, free)
         if box is None:
             return "unchanged"
         self._input = free
-        if self.index.patches < PATCHES_BEFORE_REBUILD and patch.patch(self.index, free, box):
+        if self.index.patches >= PATCHES_BEFORE_REBUILD:
+            self.rebuilds["scheduled"] += 1
+        elif patch.patch(self.index, free, box):
             return "patched"
+        else:
+            self.rebuilds["refused"] += 1
         self._build(free)
         return "rebuilt"
 
@@ -95,13 +104,18 @@ class GridPlanner:
         # Near pairs often see each other; far ones are checked in the first batch of the pull.
         if direct < NEAR and ix.sight.visible(ps[None, :], pg[None, :])[0]:
             return GridPath(True, np.stack([ps, pg]), direct)
+        if ix.region[s] != ix.region[g]:
+            # Exact on a patched index too: a patch that splits a region labels it anew
+            # (patch._rejoin), and one that would merge two is a rebuild.
+            return GridPath(False, reason="no path: start and goal are in separate free regions")
         try:
             best = self._best(s, g)
         except StaleIndex:
             best = None
         if best is None and self.index.patches:
-            # A patch may have cut the only roadmap way (the diagram it would need is new):
-            # never answer "no path" from a patched index.
+            # A patch may have cut a region's roadmap away (a pocket it left without one):
+            # never answer "no path" from a patched index within one region.
+            self.rebuilds["stale"] += 1
             self._build(self._input)
             return self.plan(start, goal)
         if best is None:
@@ -114,8 +128,6 @@ class GridPlanner:
 
     def _best(self, s: int, g: int) -> tuple[np.ndarray, int, int] | None:
         ix = self.index
-        if ix.region[s] != ix.region[g]:
-            return None
         (back_s, dist_s), (back_g, dist_g) = ix.retraction(s), ix.retraction(g)
         ways_s, ways_g = self._ways(back_s, dist_s), self._ways(back_g, dist_g)
         direct = self._same_edge(back_s, back_g, dist_s + dist_g)

@@ -18,6 +18,8 @@ This replaces iterative thinning of the whole free space (Murali et al.'s chamfe
 
 from __future__ import annotations
 
+import ctypes
+import sys
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -43,6 +45,7 @@ FAR_SLACK = 1.0
 
 # Grids smaller than this are done on one thread: a thread hand-off costs ~0.1 ms.
 PARALLEL_MIN = 100_000
+EDT_CHUNK = 16  # rows: the exact transform's second pass is shared in chunks of this many
 _POOL: ThreadPoolExecutor | None = None
 
 
@@ -75,6 +78,37 @@ def scratch(name: str, shape: tuple[int, ...], dtype) -> np.ndarray:
     if a is None or a.shape != shape or a.dtype != dtype:
         a = bufs[name] = np.empty(shape, dtype=dtype)
     return a
+
+
+# glibc's malloc: allocations below HEAP_MAX come from the heap, whose freed memory is kept (up
+# to KEEP_FREED at its top), not handed back to the system.  4 MB: every array of a 640x480
+# build (the largest, the sight tables, 2.4 MB); a 1024x1024 map's bigger ones still get
+# mappings of their own, so what a process peaks at grows little.
+HEAP_MAX = 4 << 20
+KEEP_FREED = 64 << 20
+
+
+def keep_freed_pages() -> bool:
+    """Have the process's allocator keep freed memory for its next allocations (glibc only;
+    True if it took): what a process that builds planner after planner calls at start-up.
+
+    A build's grid-sized arrays that a planner keeps (clearance, free cells, regions, sight
+    tables, cell tables: some 5 MB on 640x480) cannot be `scratch`: the last planner may still
+    be in use.  With glibc's default thresholds, arrays that big come from fresh mappings of
+    the system, so the build pays a page fault for each 4 kB it touches: measured 800-1300 a
+    build on the bench's 640x480 room, 2-3 ms of a 10 ms build.  Set here, they reuse the pages
+    the last planners freed.  Process-wide, and not undone: up to KEEP_FREED of freed memory
+    stays with the process."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:  # not glibc (musl, ...)
+        return False
+    m_trim_threshold, m_mmap_threshold = -1, -3  # malloc.h
+    return bool(libc.mallopt(m_mmap_threshold, HEAP_MAX)) and bool(
+        libc.mallopt(m_trim_threshold, KEEP_FREED)
+    )
 
 
 def _components(blocked: np.ndarray, comp: np.ndarray) -> np.ndarray:
@@ -114,8 +148,8 @@ class Transform:
         self.clearance = cv2.threshold(
             cv2.subtract(dist, 0.5, dst=dist), 0.0, 0.0, cv2.THRESH_TOZERO, dst=dist
         )[1]
-        self.comp, zeros = _point_side(free_u8, scratch("comp", (h, w), np.int32))
-        kernels.pixel_features(labels, zeros)
+        self.comp = _components(_blocked(free_u8), scratch("comp", (h, w), np.int32))
+        kernels.pixel_features(labels, free_u8, scratch("zeros", (h * w,), np.int32))
         self.feat = labels
         self.free = free_u8
 
@@ -126,23 +160,21 @@ class Transform:
         self.feat = scratch("feat", (h, w), np.int32)
         self.free = np.empty((h, w), dtype=np.uint8)
         kernels.edt_columns(free_u8, near_row)
-        # Rows are independent: the second half on the worker.
-        mid = h // 2 if parallel else h
-        rows_f = (
-            _pool().submit(kernels.edt_rows, near_row, required, self.clearance, self.feat,
-                           self.free, mid, h)
-            if parallel else None
-        )  # fmt: skip
-        kernels.edt_rows(near_row, required, self.clearance, self.feat, self.free, 0, mid)
-        if rows_f is not None:
-            rows_f.result()
+        if not parallel:
+            kernels.edt_rows(near_row, required, self.clearance, self.feat, self.free, 0, h)
+            self.comp = None
+            return
+        # Rows are independent: chunks of them shared with the worker, which takes them from the
+        # bottom while this thread takes them from the top (kernels.edt_rows_shared).  On a
+        # loaded machine the worker may start late or not at all: this thread does the rest,
+        # and a worker that never started is called off, not waited for.
+        claimed = np.zeros(-(-h // EDT_CHUNK), dtype=np.uint8)
+        args = (near_row, required, self.clearance, self.feat, self.free, EDT_CHUNK, claimed)
+        rows_f = _pool().submit(kernels.edt_rows_shared, *args, True)
+        kernels.edt_rows_shared(*args, False)
+        if not rows_f.cancel():
+            rows_f.result()  # it has started: at most the chunk it is doing is left
         self.comp = None
-
-
-def _point_side(free_u8: np.ndarray, comp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The blocked cells' components (into comp) and their flat indices in raster order."""
-    blocked = _blocked(free_u8)
-    return _components(blocked, comp), np.flatnonzero(blocked).astype(np.int32)
 
 
 def _blocked(free_u8: np.ndarray) -> np.ndarray:
