@@ -8,7 +8,8 @@ the pose fixes (every frame) going.  Figures:
 - what the same plans would have held the loop if run on it (their time on the worker: the
   blocking baseline of this run), and the loop floor of this machine now (bench/reactor's idle
   loop, same run);
-- the worst gap between HEARTBEATs and between POSE_FIXes as the robot received them.
+- the worst gap between HEARTBEATs and between POSE_FIXes as the robot received them, over a
+  radio without its latency tail (the channel's spikes are not the gateway's stalls).
 The budget for the stall is 50 ms.
 """
 
@@ -26,7 +27,12 @@ from bench import results
 
 BUDGET_MS = 50.0
 REVALIDATING_S = 10.0  # driving (as the room sees it) with the path re-checked all along
-QUIET = 'name = "quiet"\nseed = 3\nduration_s = 900\n[[person.timeline]]\nat = 0\ndo = "lie"\n'
+# The radio without its latency tail (spikes of up to 250 ms on 1 % of attempts by default): the
+# gaps the robot sees are then the gateway's own (and the ~8 ms body), not the channel's.
+QUIET = (
+    'name = "quiet"\nseed = 3\nduration_s = 900\n[[person.timeline]]\nat = 0\ndo = "lie"\n'
+    "[radio]\nspike_p = 0.0\n"
+)
 
 
 def _gaps(times: list[float]) -> float:
