@@ -84,6 +84,7 @@ class Room:
         self.radio = RadioSerial(home.device_map()["devices"]["xbee_room"], self.ep)
         self.paths = PathSender(self.ep)
         self.sending = True  # False: the room is silent (a radio cut)
+        self.fixing = True  # False: no POSE_FIX (the camera has lost the robot), the rest goes on
         self.pose: dict | None = None  # the last ROBOT_POSE
         self.person_at: tuple[float, float] | None = None  # where the room says the person is
         self.received: list[tuple[float, str, dict]] = []
@@ -110,7 +111,7 @@ class Room:
         if now >= n["beat"]:
             n["beat"] = now + BEAT_PERIOD_S
             self.ep.send("HEARTBEAT", {"t_ms": stamp_ms(now), "mission": M.MISSION_STATE_AT_BASE})
-        if now >= n["fix"]:
+        if now >= n["fix"] and self.fixing:
             n["fix"] = now + FIX_PERIOD_S
             x, y, th = self.truth()
             self.ep.send("POSE_FIX", {"t_ms": stamp_ms(now), "x_mm": round(x * 1000),
@@ -295,6 +296,28 @@ def test_radio_cut_stops_the_base_and_the_trip_resumes(rig, held):
     room.sending = True
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 25, "arrival after")
     assert math.hypot(room.truth()[0] - GOAL[0], room.truth()[1] - GOAL[1]) < 0.10
+
+
+def test_a_stale_pose_fix_stops_the_base_and_the_trip_resumes(rig, held):
+    """The camera loses the robot mid-drive: heartbeats and PERSON go on, no POSE_FIX comes.
+    The base is told to stop once the last fix is older than fix_max_age_s, and the trip goes on
+    by itself when fixes come again."""
+    home, robot, room = rig
+    pid = drive_until_moving(room, 0.3)
+    lost = time.monotonic()
+    room.fixing = False
+    told = room.run_until(lambda: setpoint(home)[0] == 0.0, 3, "the base told to stop") - lost
+    print(f"fixes lost mid-drive: the base told to stop after {told:.3f} s (fix_max_age_s 1.0)")
+    # the last fix was sent up to a period before the fixes stopped; then a control step
+    held("robot gateway: pose fixes lost -> base told to stop", told, "<=", 1.0 + 0.2, "s")
+    assert told >= 1.0 - FIX_PERIOD_S - 0.05, "stopped before the fix was stale"
+    stops = robot.events("safety_stop")
+    assert stops and stops[-1]["reason"] == "fix_stale", stops[-3:]
+    assert not room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED
+    room.fixing = True
+    room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 25, "arrival after")
+    assert math.hypot(room.truth()[0] - GOAL[0], room.truth()[1] - GOAL[1]) < 0.10
+    assert home.world.truth()["collisions"] == 0
 
 
 def test_stop_command_stops_the_base(rig, held):
