@@ -489,3 +489,43 @@ def test_a_restarted_gateway_starts_stopped_and_refuses_the_old_traffic(rig):
         room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 25, "arrival")
     finally:
         again.stop()
+
+
+def test_log_level_on_the_command_line_overrides_the_configs(tmp_path):
+    """`--log-level` sets what stderr and the rotating file carry, over the config's `level`,
+    either way."""
+    home = Home("paper").start()
+    try:
+        devices = tmp_path / "devices.toml"
+        devices.write_text(home.device_map_toml())
+        r = nightstand("robot", "init", str(tmp_path / "robot"), "--devices", str(devices))
+        assert r.returncode == 0, r.stderr
+        cfg = tmp_path / "robot" / "robot.toml"
+        text = cfg.read_text()
+        assert 'level = "info"' in text
+        file_log = tmp_path / "robot" / "state" / "logs" / "robot.log"
+        levels = {}
+        for config_level, flag in (("info", None), ("info", "warning"), ("warning", None),
+                                   ("warning", "info")):  # fmt: skip
+            cfg.write_text(text.replace('level = "info"', f'level = "{config_level}"'))
+            log = tmp_path / f"stderr-{config_level}-{flag}.log"
+            file_log.unlink(missing_ok=True)
+            with open(log, "w") as err:
+                args = ["--log-level", flag] if flag else []
+                proc = subprocess.Popen([sys.executable, "-m", "host.cli", "robot", "run",
+                                         "--config", str(cfg), *args], cwd=ROOT,
+                                        stdout=subprocess.DEVNULL, stderr=err)  # fmt: skip
+                try:
+                    time.sleep(3.0)  # the base and the board connect, the radio waits for a room
+                finally:
+                    proc.send_signal(signal.SIGINT)
+                    assert proc.wait(10) == 0
+            got = {e["level"] for e in logs.read_events(log)}
+            assert got == {e["level"] for e in logs.read_events(file_log)}, (config_level, flag)
+            levels[config_level, flag] = got
+        assert "info" in levels["info", None], levels
+        assert "info" not in levels["info", "warning"], levels
+        assert "info" not in levels["warning", None], levels
+        assert "info" in levels["warning", "info"], levels
+    finally:
+        home.stop()
