@@ -10,7 +10,8 @@
     POST /obstacle {"name": "chair", "x": 2, "y": 1, "w": 0.5, "h": 0.5}   ("remove": true too)
     POST /fault    {"device": "pioneer", "disconnect": 2.0}  unplugged for 2 s
     POST /fault    {"device": "all", "corrupt": 0.001, "drop": 0}   byte faults from now on
-    POST /radio    {"loss": 0.1, "latency_ms": 8, "cut_s": 3, "jam_s": 1, "capture": true}
+    POST /radio    {"loss": 0.1, "fade": 0.1, "latency_ms": 8, "cut_s": 3, "jam_s": 1,
+                    "capture": true}
     POST /radio/inject {"to": "xbee_robot", "data": "HEX"}   a frame on the air (replay, forgery)
     POST /night    {"on": true}
   Installation, in a scenario with hold = true (the clock stands at 0 until /start):

@@ -359,11 +359,12 @@ class Home:
         return self.world.truth()["bed_load"]
 
     def _post_radio(self, body: dict[str, Any]) -> dict[str, Any]:
-        """The air between the radios: {"loss": P} per attempt, {"latency_ms": MEAN} (the
+        """The air between the radios: {"loss": P} per attempt, {"fade": P} per frame (lost
+        whatever the radio's retries), {"latency_ms": MEAN} (the
         channel's latency model with that overall mean), {"cut_s": S} nothing gets through for S
         seconds, {"jam_s": S} the channel jammed, {"capture": true|false} a sniffer (GET
         /radio/captured).  Any of them together; each checked before any is applied."""
-        allowed = ("loss", "latency_ms", "cut_s", "jam_s", "capture")
+        allowed = ("loss", "fade", "latency_ms", "cut_s", "jam_s", "capture")
         unknown = sorted(set(body) - set(allowed))
         if unknown or not body:
             raise ValueError(f"POST /radio takes some of {', '.join(allowed)}; got {sorted(body)}")
@@ -372,6 +373,9 @@ class Home:
         if "loss" in body:
             p = _number(body, "loss", 0.0, 1.0, "a probability per attempt, 0..1")
             todo.append(lambda: radios.set_loss(p))
+        if "fade" in body:
+            f = _number(body, "fade", 0.0, 1.0, "a probability per frame, 0..1")
+            todo.append(lambda: radios.set_fade(f))
         if "latency_ms" in body:
             what = "milliseconds, above 0 up to 1000"
             ms = _number(body, "latency_ms", 0.0, 1000.0, what)

@@ -16,6 +16,10 @@ it, a frame already decided keeps its fate):
   The body's mean is chosen so that the *overall* mean, spikes included, is `mean_s`.
 - Loss: each attempt (data frame + its MAC ACK) is lost with probability `loss`.  A lost attempt
   costs its latency plus `ack_timeout_s` (1 ms) of waiting for the ACK.
+- Fades: with probability `fade` a frame meets a fade that outlasts all its attempts (losses
+  come in bursts: the retries follow within milliseconds, in the same fade), so it is lost
+  whatever the retries; a broadcast likewise.  Drawn only while `fade` > 0, so a night without
+  fades keeps the RNG stream it had.
 - Retries: a unicast gets 1 + `retries` attempts (the radio's RR, default 3); ZigBee TX option
   0x01 (802.15.4: 0x01 "no ACK") allows one.  The TX status reports the retry count; when every
   attempt fails: 0x01 MAC ACK failure (802.15.4: no ACK), or 0x02 CCA failure if the last attempt
@@ -197,12 +201,15 @@ class RfChannel:
     seed: int = 0
     latency: LatencyModel = field(default_factory=LatencyModel)
     loss: float = 0.0
+    fade: float = 0.0
     ack_timeout_s: float = 0.001
     cca_fail_s: float = 0.005
     discovery_timeout_s: float = 0.25
 
     def __post_init__(self) -> None:
         self.set_loss(self.loss)
+        self.set_fade(self.fade)
+        self._fading = False  # the frame being transmitted meets a fade
         self.rng = random.Random(self.seed)
         self.nodes: dict[str, Node] = {}
         self.node_stats: dict[str, NodeStats] = {}
@@ -231,6 +238,11 @@ class RfChannel:
         if not 0.0 <= p <= 1.0:
             raise ValueError(f"loss probability {p} must be between 0 and 1")
         self.loss = float(p)
+
+    def set_fade(self, p: float) -> None:
+        if not 0.0 <= p <= 1.0:
+            raise ValueError(f"fade probability {p} must be between 0 and 1")
+        self.fade = float(p)
 
     def set_latency(self, model: LatencyModel) -> None:
         self.latency = model
@@ -294,10 +306,14 @@ class RfChannel:
         if self._captured is not None:
             self._captured.append((now, tx.src, bytes(tx.data)))
         start = max(now, self._busy_until[tx.src])
-        if src.protocol == ZIGBEE:
-            end = self._transmit_zigbee(start, src, st, tx)
-        else:
-            end = self._transmit_802(start, src, st, tx)
+        self._fading = self.fade > 0.0 and self.rng.random() < self.fade
+        try:
+            if src.protocol == ZIGBEE:
+                end = self._transmit_zigbee(start, src, st, tx)
+            else:
+                end = self._transmit_802(start, src, st, tx)
+        finally:
+            self._fading = False
         self._busy_until[tx.src] = end
 
     def _network(self, src: Node, any_pan: bool = False) -> list[Node]:
@@ -382,7 +398,7 @@ class RfChannel:
         # Draw latency and loss every time, even for an unreachable target, so that the RNG
         # stream does not depend on who happens to be listening.
         t += self.latency.sample(self.rng)
-        lost = self.rng.random() < self.loss or self.is_cut(t)
+        lost = self.rng.random() < self.loss or self.is_cut(t) or self._fading
         heard = target is not None and target.up and not lost
         if not heard and count_loss:
             st.lost += 1
@@ -418,7 +434,7 @@ class RfChannel:
             return result.at
         t += self.latency.sample(self.rng)
         for n in others:
-            if self.rng.random() >= self.loss and n.up and not self.is_cut(t):
+            if self.rng.random() >= self.loss and n.up and not self.is_cut(t) and not self._fading:
                 self._deliver(t, src, n, tx, broadcast=True, acked=False)
         st.delivered += 1
         result.at = t

@@ -758,6 +758,10 @@ class RadioPair:
     def set_loss(self, p: float) -> None:
         self._call(lambda: self.channel.set_loss(p))
 
+    def set_fade(self, p: float) -> None:
+        """A share `p` of frames lost whatever the retries (rf_channel's fades)."""
+        self._call(lambda: self.channel.set_fade(p))
+
     def set_latency(self, model: LatencyModel | float, **kw) -> None:
         """A LatencyModel, or a mean in seconds plus LatencyModel fields (sigma, tail_p, tail_s)."""
         if not isinstance(model, LatencyModel):
@@ -800,6 +804,7 @@ class RadioPair:
             ch = self.channel
             out["channel"] = {
                 "loss": ch.loss,
+                "fade": ch.fade,
                 "latency": vars(ch.latency),
                 "jammed": ch.jammed(time.monotonic()),
                 "cut": ch.is_cut(time.monotonic()),

@@ -179,9 +179,12 @@ def test_a_rough_night_succeeds_with_nothing_false(night: Night, held) -> None:
     sc = night.truth()
     base = (0.5, 0.5)
     assert dist((sc["robot"]["x"], sc["robot"]["y"]), base) < 0.05
-    night.post("/radio", {"loss": 0.1})
+    # 10 % of attempts lost (the radio's retries hide most) and 10 % of frames lost whatever
+    # the retries (a fade outlasts them): the gateways see the losses, not only the radios.
+    night.post("/radio", {"loss": 0.1, "fade": 0.1})
     night.post("/fault", {"device": "all", "corrupt": 1e-3})
     t_night = time.time()
+    counted = {s: night.radio_counters(s) for s in ("room", "robot")}
 
     # The bed board unplugged for 5 s while the person sleeps.
     night.wait(lambda: any(e.get("name") == "lying" for e in night.all_events("room", "bed")),
@@ -269,6 +272,13 @@ def test_a_rough_night_succeeds_with_nothing_false(night: Night, held) -> None:
     corrupted = {name: p["corrupted"] for name, p in ports.items()}
     print(f"the night: bytes corrupted per serial link {corrupted}; mission {night.missions()}")
     assert all(n > 0 for n in corrupted.values()), corrupted
+    for side in ("room", "robot"):  # what each gateway saw go missing (sequence gaps)
+        now = night.radio_counters(side)
+        lost = now["lost"] - counted[side]["lost"]
+        got = now["accepted"] - counted[side]["accepted"]
+        print(f"at the {side} gateway: {got} frames taken, {lost} lost on the way")
+        held(f"e2e rough night: share of the frames lost on the way to the {side} gateway",
+             lost / (lost + got), ">=", 0.08)  # fmt: skip
 
 
 @pytest.mark.timeout(300)

@@ -109,6 +109,40 @@ def test_core_retry_count_matches_lost_attempts():
     assert s["lost"] == s["retries"] + s["failed"]
 
 
+def test_core_a_fade_loses_the_frame_whatever_the_retries():
+    ch, _, _ = _core(seed=5, fade=0.2)
+    n, failed = 2000, 0
+    for i in range(n):
+        ch.transmit(i * 1.0, _tx(frame_id=i % 255 + 1, dest16=b"\x12\x34"))
+        st = _run(ch)[-1]
+        if st.status != 0:
+            assert (st.status, st.retries) == (0x01, 3)  # every attempt lost in the fade
+            failed += 1
+        else:
+            assert st.retries == 0  # no loss per attempt: outside a fade, the first gets through
+    assert 0.17 * n < failed < 0.23 * n, failed
+    assert ch.stats("b")["received"] == n - failed
+    # broadcasts fade too
+    ch.set_fade(1.0)
+    ch.transmit(1e6, _tx(dest=b"\x00\x00\x00\x00\x00\x00\xff\xff"))
+    assert [e for e in _run(ch) if not isinstance(e, TxResult)] == []
+    with pytest.raises(ValueError, match="fade probability"):
+        ch.set_fade(1.5)
+
+
+def test_core_no_fade_keeps_the_rng_stream():
+    """A night without fades draws nothing for them: seeded nights keep their streams."""
+
+    def events(**kw):
+        ch, _, _ = _core(seed=11, loss=0.3, **kw)
+        for i in range(50):
+            ch.transmit(i * 0.1, _tx(frame_id=i % 255 + 1))
+        return [(type(e).__name__, round(e.at, 9), vars(e)) for e in _run(ch)]
+
+    assert events() == events(fade=0.0)
+    assert events() != events(fade=0.5)
+
+
 def test_core_no_retries_option_allows_a_single_attempt():
     ch, _, _ = _core(loss=1.0)
     ch.transmit(0.0, _tx(options=0x01, dest16=b"\x12\x34"))
