@@ -17,7 +17,7 @@ from conftest import run_micropython_vectors
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from protocol.wire import p2os
+from protocol.wire import p2os, p2os_tools
 from protocol.wire.errors import P2OSError, ProtocolError
 
 MPY_SCRIPT = Path(__file__).parent / "mpy" / "check_p2os.py"
@@ -79,9 +79,9 @@ def test_worked_examples(builder, wire, name, fields):
     arg = fields.get("arg")
     assert p2os.command(fields["cmd"], arg) == raw
     assert p2os.command(name, arg) == raw
-    assert p2os.build_packet(p2os.parse_packet(raw)) == raw
+    assert p2os.build_packet(p2os_tools.parse_packet(raw)) == raw
     for direction in ("client", "auto"):
-        d = p2os.decode_packet(raw, direction)
+        d = p2os_tools.decode_packet(raw, direction)
         assert (d.name, d.fields, d.raw) == (name, fields, raw)
 
 
@@ -90,7 +90,7 @@ def test_sync_echoes_and_aliases():
     assert p2os.sync2() == p2os.close()
     # From the robot a bare 0/1/2 can only be a handshake echo.
     for n in range(3):
-        d = p2os.decode_packet(p2os.command(n), "server")
+        d = p2os_tools.decode_packet(p2os.command(n), "server")
         assert (d.name, d.fields) == (f"SYNC{n}", {"cmd": n})
 
 
@@ -105,14 +105,17 @@ def test_checksum_rules():
 def test_other_builders():
     assert p2os.enable(False) == p2os.command(p2os.ENABLE, 0)
     assert p2os.stop() == p2os.command(29) == h("FA FB 03 1D 00 1D")
-    assert p2os.seto() == p2os.command(7)
-    assert p2os.estop() == p2os.command(55)
-    assert p2os.sonar(True) == p2os.command(28, 1)
-    assert p2os.hostbaud(115200) == p2os.command(50, 4)
+    assert p2os_tools.seto() == p2os.command(7)
+    assert p2os_tools.estop() == p2os.command(55)
+    assert p2os_tools.sonar(True) == p2os.command(28, 1)
+    assert p2os_tools.hostbaud(115200) == p2os.command(50, 4)
     assert p2os.vel(299.6) == p2os.vel(300)  # physical values are rounded
     s = p2os.command(p2os.SAY, b"\x0a\x40")
     assert s == p2os.build_packet(b"\x0f\x2b\x02\x0a\x40")
-    assert p2os.parse_command(p2os.parse_packet(s)).fields == {"cmd": 15, "arg_str": b"\x0a\x40"}
+    assert p2os.parse_command(p2os_tools.parse_packet(s)).fields == {
+        "cmd": 15,
+        "arg_str": b"\x0a\x40",
+    }
     assert p2os.command(3, "abc") == p2os.command(3, b"abc")
 
 
@@ -129,13 +132,13 @@ def test_vel2_matches_aria():
     # Vel2Divisor 20 for the P3-AT: left wheel in the high byte, right in the low byte.
     for left in range(-127, 128):
         for right in (-127, -1, 0, 1, 5, 127):
-            arg = p2os.vel2_arg(left * 20, right * 20)
+            arg = p2os_tools.vel2_arg(left * 20, right * 20)
             assert arg == aria_com2bytes(left, right)
             assert p2os.vel2_split(arg) == (left * 20, right * 20)
-    assert p2os.vel2(-100, 200) == p2os.command(32, -1270)  # 0xFB0A as a signed 16-bit int
-    assert p2os.vel2(100, 200) == h("FA FB 06 20 3B 0A 05 2A 40")  # 5 units left, 10 right
+    assert p2os_tools.vel2(-100, 200) == p2os.command(32, -1270)  # 0xFB0A as a signed 16-bit int
+    assert p2os_tools.vel2(100, 200) == h("FA FB 06 20 3B 0A 05 2A 40")  # 5 units left, 10 right
     with pytest.raises(P2OSError, match="VEL2 left mm/s = 2560 out of range"):
-        p2os.vel2(2560, 0)
+        p2os_tools.vel2(2560, 0)
 
 
 # -- 2. SIPs -------------------------------------------------------------------------------------
@@ -194,15 +197,15 @@ STANDARD_NAMES = [name for g in SIP_GROUPS[:STANDARD_GROUPS] for name, _ in g]
 def test_hand_computed_sip():
     # Without "optional" the encoder writes the full standard layout (through fault_flags).
     assert p2os.encode_sip(HAND_FIELDS) == HAND_SIP
-    d = p2os.decode_packet(HAND_SIP, "server")
+    d = p2os_tools.decode_packet(HAND_SIP, "server")
     assert d.name == "SIP" and d.raw == HAND_SIP
     assert d.fields == dict(HAND_FIELDS, optional=STANDARD_NAMES)
-    assert p2os.decode_packet(HAND_SIP, "auto") == d
+    assert p2os_tools.decode_packet(HAND_SIP, "auto") == d
     assert p2os.encode_sip(d.fields) == HAND_SIP
 
 
 def test_sip_xpos_uses_15_bits_and_type_moving():
-    data = bytearray(p2os.parse_packet(HAND_SIP))
+    data = bytearray(p2os_tools.parse_packet(HAND_SIP))
     data[0] = p2os.SIP_MOVING
     data[2] |= 0x80  # bit 15 of xpos
     data[4] |= 0x80  # bit 15 of ypos
@@ -213,7 +216,7 @@ def test_sip_xpos_uses_15_bits_and_type_moving():
 def test_sip_ends_after_any_whole_group_only():
     full = dict(HAND_FIELDS, latvel=-5, temperature=-127, state_of_charge=80, uc_time=7, flags3=9)
     raw = p2os.encode_sip(full)
-    data = p2os.parse_packet(raw)
+    data = p2os_tools.parse_packet(raw)
     sizes = [sum(struct.calcsize(c) for _, c in g) for g in SIP_GROUPS]
     base = 20 + 3 * 2
     assert len(data) == base + sum(sizes)
@@ -239,13 +242,13 @@ def test_sip_ends_after_any_whole_group_only():
 
 
 def test_encode_sip_defaults_and_extended_groups():
-    data = p2os.parse_packet(p2os.encode_sip({}))
+    data = p2os_tools.parse_packet(p2os.encode_sip({}))
     assert len(data) == 20 + 12 and data[0] == 0x32 and not any(data[1:])
     # An extended field extends the layout up to its group, zero-filling the ones before it.
-    f = p2os.decode_sip(p2os.parse_packet(p2os.encode_sip({"temperature": -3}))).fields
+    f = p2os.decode_sip(p2os_tools.parse_packet(p2os.encode_sip({"temperature": -3}))).fields
     assert f["optional"][-3:] == ["fault_flags", "latvel", "temperature"]
     assert (f["latvel"], f["temperature"]) == (0, -3)
-    oldest = p2os.decode_sip(p2os.parse_packet(p2os.encode_sip({"optional": []}))).fields
+    oldest = p2os.decode_sip(p2os_tools.parse_packet(p2os.encode_sip({"optional": []}))).fields
     assert oldest["optional"] == [] and "grip_state" not in oldest
 
 
@@ -294,7 +297,7 @@ def sip_fields(draw, max_sonars: int = 16):
 @given(sip_fields())
 def test_sip_round_trip(fields):
     raw = p2os.encode_sip(fields)
-    data = p2os.parse_packet(raw)
+    data = p2os_tools.parse_packet(raw)
     fmt = "<B" + "".join(c for _, c in SIP_BASE) + "B" + "BH" * len(fields["sonars"])
     for group in SIP_GROUPS:
         if group[0][0] in fields:
@@ -304,7 +307,7 @@ def test_sip_round_trip(fields):
     assert values[0] == fields["type"] and values[1] == fields["xpos"]
     assert values[11] == len(fields["sonars"])
     for direction in ("server", "auto"):
-        d = p2os.decode_packet(raw, direction)
+        d = p2os_tools.decode_packet(raw, direction)
         assert d.name == "SIP" and d.fields == fields and d.raw == raw
 
 
@@ -319,9 +322,9 @@ command_args = st.one_of(
 @given(st.integers(0, 255), command_args)
 def test_command_round_trip(cmd, arg):
     raw = p2os.command(cmd, arg)
-    data = p2os.parse_packet(raw)
+    data = p2os_tools.parse_packet(raw)
     assert data[0] == cmd
-    d = p2os.decode_packet(raw, "client")
+    d = p2os_tools.decode_packet(raw, "client")
     want = {"cmd": cmd}
     if arg is None:
         assert len(data) == 1
@@ -343,29 +346,29 @@ def test_sync2_reply():
     assert raw == p2os.build_packet(b"\x02Pioneer\x00Pioneer\x00P3AT-SH\x00")
     want = {"cmd": 2, "name": "Pioneer", "class": "Pioneer", "subclass": "P3AT-SH"}
     for direction in ("server", "auto"):
-        d = p2os.decode_packet(raw, direction)
+        d = p2os_tools.decode_packet(raw, direction)
         assert (d.name, d.fields) == ("SYNC2", want)
     with pytest.raises(P2OSError, match="3 NUL-terminated strings"):
-        p2os.decode_packet(p2os.build_packet(b"\x02Pioneer\x00P3AT"), "server")
+        p2os_tools.decode_packet(p2os.build_packet(b"\x02Pioneer\x00P3AT"), "server")
     with pytest.raises(P2OSError, match="must not contain NUL"):
         p2os.encode_sync2_reply("a\x00b", "c", "d")
 
 
 def test_auto_direction_heuristics():
     # ARIA sends OPEN and CLOSE with an int argument 1 (comInt(OPEN, 1)): still commands.
-    assert p2os.decode_packet(p2os.command(p2os.CLOSE, 1)).fields == {"cmd": 2, "arg": 1}
-    assert p2os.decode_packet(p2os.command(p2os.OPEN, 1)).name == "OPEN"
+    assert p2os_tools.decode_packet(p2os.command(p2os.CLOSE, 1)).fields == {"cmd": 2, "arg": 1}
+    assert p2os_tools.decode_packet(p2os.command(p2os.OPEN, 1)).name == "OPEN"
     # HOSTBAUD is command 0x32 like a stopped SIP's type byte; its 4-byte length tells it apart.
-    assert p2os.decode_packet(p2os.hostbaud(38400)).name == "HOSTBAUD"
-    assert p2os.decode_packet(HAND_SIP).name == "SIP"
+    assert p2os_tools.decode_packet(p2os_tools.hostbaud(38400)).name == "HOSTBAUD"
+    assert p2os_tools.decode_packet(HAND_SIP).name == "SIP"
     # Robot packets the codec has no layout for come out whole.
     enc = p2os.build_packet(b"\x90\x01\x02\x03\x04")
     for direction in ("auto", "server"):
-        d = p2os.decode_packet(enc, direction)
+        d = p2os_tools.decode_packet(enc, direction)
         assert (d.name, d.fields) == ("PACKET", {"type": 0x90, "data": b"\x01\x02\x03\x04"})
     # ... while in the client direction it is not a command.
     with pytest.raises(P2OSError, match="bad argument type byte 0x01"):
-        p2os.decode_packet(enc, "client")
+        p2os_tools.decode_packet(enc, "client")
 
 
 # -- 3. streaming --------------------------------------------------------------------------------
@@ -400,7 +403,7 @@ def feed_all(dec: p2os.P2OSDecoder, stream: bytes, cuts: list[int]) -> list:
 def test_stream_recovers_every_packet(pairs, tail, cuts):
     stream = b"".join(g + p for g, p in pairs) + tail
     sent = [p for _, p in pairs]
-    want = [p2os.decode_packet(p, "auto") for p in sent]
+    want = [p2os_tools.decode_packet(p, "auto") for p in sent]
 
     dec = p2os.P2OSDecoder("auto")
     got = feed_all(dec, stream, cuts)
@@ -492,12 +495,12 @@ def test_every_single_bit_flip_is_rejected(raw):
         bad = bytearray(raw)
         bad[i // 8] ^= 1 << (i % 8)
         with pytest.raises(P2OSError):
-            p2os.parse_packet(bytes(bad))
+            p2os_tools.parse_packet(bytes(bad))
 
 
 @pytest.mark.parametrize("raw", FLIP_PACKETS)
 def test_stream_drops_every_single_bit_flip(raw):
-    good = p2os.decode_packet(raw)
+    good = p2os_tools.decode_packet(raw)
     for i in range(len(raw) * 8):
         bad = bytearray(raw)
         bad[i // 8] ^= 1 << (i % 8)
@@ -509,17 +512,17 @@ def test_stream_drops_every_single_bit_flip(raw):
 
 def test_multi_bit_errors_the_checksum_misses():
     # What the word sum cannot see -- asserted so nobody relies on more than it gives:
-    data = p2os.parse_packet(p2os.vel(300))  # 0B 3B 2C 01
+    data = p2os_tools.parse_packet(p2os.vel(300))  # 0B 3B 2C 01
     ck = p2os.vel(300)[-2:]
     # 1. the same bit set in one word and cleared in another (0x0B3B + 0x0400, 0x2C01 - 0x0400)
     swapped_bit = h("0F 3B 28 01")
-    assert p2os.parse_packet(h("FA FB 06") + swapped_bit + ck) == swapped_bit
+    assert p2os_tools.parse_packet(h("FA FB 06") + swapped_bit + ck) == swapped_bit
     # 2. bit 15 flipped in two words: +0x8000 twice is 0 mod 2**16
     two_msbs = bytes((data[0] ^ 0x80, data[1], data[2] ^ 0x80, data[3]))
-    assert p2os.parse_packet(h("FA FB 06") + two_msbs + ck) == two_msbs
+    assert p2os_tools.parse_packet(h("FA FB 06") + two_msbs + ck) == two_msbs
     # 3. two 16-bit words swapped
     reordered = data[2:4] + data[0:2]
-    assert p2os.parse_packet(h("FA FB 06") + reordered + ck) == reordered
+    assert p2os_tools.parse_packet(h("FA FB 06") + reordered + ck) == reordered
 
 
 # -- 4. clear errors -----------------------------------------------------------------------------
@@ -535,7 +538,7 @@ def test_multi_bit_errors_the_checksum_misses():
 )
 def test_parse_packet_errors(raw, message):
     with pytest.raises(P2OSError) as e:
-        p2os.parse_packet(raw)
+        p2os_tools.parse_packet(raw)
     assert message in str(e.value)
 
 
@@ -571,11 +574,11 @@ def test_parse_command_errors(data, message):
         (lambda: p2os.vel(float("nan")), "not a finite number"),
         (lambda: p2os.build_packet(b""), "packet data is empty"),
         (lambda: p2os.build_packet(b"x" * 199), "packet data too long: 199 bytes, at most 198"),
-        (lambda: p2os.parse_packet("FAFB"), "packet must be bytes, not str"),
+        (lambda: p2os_tools.parse_packet("FAFB"), "packet must be bytes, not str"),
         (lambda: p2os.decode_sip(b"\x32" + bytes(10)), "SIP too short: 11 bytes"),
         (lambda: p2os.decode_sip(b"\x32" + bytes(18) + b"\x02\x00"), "sonar count 2 needs 6"),
         (lambda: p2os.decode_sip(b"\x90" + bytes(30)), "not a SIP: type byte 0x90"),
-        (lambda: p2os.hostbaud(14400), "unsupported baud 14400"),
+        (lambda: p2os_tools.hostbaud(14400), "unsupported baud 14400"),
     ],
 )
 def test_builder_and_decoder_errors(call, message):
@@ -586,10 +589,10 @@ def test_builder_and_decoder_errors(call, message):
 
 
 ONE_SHOT = [
-    p2os.parse_packet,
-    lambda b: p2os.decode_packet(b, "auto"),
-    lambda b: p2os.decode_packet(b, "client"),
-    lambda b: p2os.decode_packet(b, "server"),
+    p2os_tools.parse_packet,
+    lambda b: p2os_tools.decode_packet(b, "auto"),
+    lambda b: p2os_tools.decode_packet(b, "client"),
+    lambda b: p2os_tools.decode_packet(b, "server"),
     p2os.parse_command,
     p2os.decode_sip,
     p2os.decode_sync2_reply,
@@ -611,11 +614,11 @@ def test_fuzz_one_shot_only_p2os_errors(raw):
 def test_fuzz_framed_bodies(data):
     # Valid framing around random bodies: only the body decoders can object.
     raw = p2os.build_packet(data)
-    assert p2os.parse_packet(raw) == data
-    assert p2os.decode_packet(raw, "auto").raw == raw  # auto never refuses an intact packet
+    assert p2os_tools.parse_packet(raw) == data
+    assert p2os_tools.decode_packet(raw, "auto").raw == raw  # auto never refuses an intact packet
     for direction in ("client", "server"):
         try:
-            p2os.decode_packet(raw, direction)
+            p2os_tools.decode_packet(raw, direction)
         except P2OSError as e:
             assert str(e)
 
@@ -642,9 +645,14 @@ def decoded_vector(d) -> dict:
     return {"name": d.name, "fields": jsonable(d.fields), "raw": d.raw.hex()}
 
 
+def builder(name: str):
+    """A packet builder by name: the host's calls the robot never makes are in p2os_tools."""
+    return getattr(p2os_tools if hasattr(p2os_tools, name) else p2os, name)
+
+
 def packet_vector(build: list, direction: str) -> dict:
-    raw = getattr(p2os, build[0])(*build[1:])
-    v = decoded_vector(p2os.decode_packet(raw, direction))
+    raw = builder(build[0])(*build[1:])
+    v = decoded_vector(p2os_tools.decode_packet(raw, direction))
     v.update(kind="packet", direction=direction, build=jsonable(build))
     return v
 
@@ -757,9 +765,9 @@ def test_decoded_sip_keys_are_the_layout_in_wire_order():
     # decode_sip spells its keys out in one dict literal (one allocation per SIP on a board):
     # they must stay the layout's names, in wire order, with only the groups present.
     pk = p2os.encode_sip({"type": 0x32, "xpos": 1, "ypos": 2, "thpos": 3, "battery_x10": 120})
-    fields = p2os.decode_packet(pk, "server").fields
+    fields = p2os_tools.decode_packet(pk, "server").fields
     present = list(fields["optional"])
     assert list(fields) == ["type", *p2os._BASE_NAMES, "sonars", *present, "optional"]
     assert present == list(p2os.OPTIONAL_FIELDS[: len(present)]) and len(present) == 9
-    short = p2os.decode_sip(p2os.parse_packet(pk)[: p2os.SIP_MIN_LEN]).fields
+    short = p2os.decode_sip(p2os_tools.parse_packet(pk)[: p2os.SIP_MIN_LEN]).fields
     assert list(short) == ["type", *p2os._BASE_NAMES, "sonars", "optional"]

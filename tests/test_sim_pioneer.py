@@ -14,7 +14,7 @@ import time
 import pytest
 import serial
 
-from protocol.wire import p2os
+from protocol.wire import p2os, p2os_tools
 from sim_devices.pioneer import PioneerEmulator
 from sim_devices.robot_base import (
     BaseParams,
@@ -475,7 +475,7 @@ def test_rvel_turns_counter_clockwise_for_positive_values(make_robot):
 def test_vel2_sets_the_wheel_speeds(make_robot):
     _, host = make_robot()
     host.connect()
-    host.send(p2os.vel2(200, 400))
+    host.send(p2os_tools.vel2(200, 400))
     time.sleep(1.6)
     f = host.sip()
     assert 190 <= f["lvel"] <= 210 and 380 <= f["rvel"] <= 420
@@ -491,7 +491,7 @@ def test_seto_zeroes_the_odometry(make_robot):
     assert f["xpos"] > 100 and f["thpos"] > 0
     host.send(p2os.stop())
     time.sleep(1.6)
-    host.send(p2os.seto())
+    host.send(p2os_tools.seto())
     time.sleep(0.05)
     f = host.sip()
     assert (f["xpos"], f["ypos"], f["thpos"]) == (0, 0, 0)
@@ -502,7 +502,7 @@ def test_seto_zeroes_the_odometry(make_robot):
 def test_no_movement_without_enable(make_robot):
     emu, host = make_robot()
     host.connect(enable=False)
-    host.send(p2os.vel(300), p2os.rvel(20), p2os.vel2(100, 100))
+    host.send(p2os.vel(300), p2os.rvel(20), p2os_tools.vel2(100, 100))
     time.sleep(0.5)
     f = host.sip()
     assert f["flags"] & p2os.FLAG_MOTORS_ENABLED == 0
@@ -521,7 +521,7 @@ def test_estop_stops_hard_and_disables_the_motors(make_robot):
     host.connect()
     host.send(p2os.vel(500))
     time.sleep(1.8)
-    host.send(p2os.estop())
+    host.send(p2os_tools.estop())
     time.sleep(0.4)  # 0.5 m/s at 2 m/s^2: 0.25 s
     f = host.sip()
     assert f["type"] == p2os.SIP_STOPPED

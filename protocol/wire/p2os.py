@@ -18,7 +18,11 @@ robot_params.hpp) and MobileSim's ARCOS emulation (reedhedges/AMRISim: EmulatePi
 Direction names: "client" = host -> robot (commands), "server" = robot -> host (SIPs, SYNC echoes,
 the SYNC2 identification reply, other robot packets).  The robot's own side (building SIPs and the
 SYNC2 reply, parsing commands: what the emulated base does) is protocol/wire/p2os_server.py,
-reached through this module's attributes too (`p2os.encode_sip`) and imported on first use.
+reached through this module's attributes too (`p2os.encode_sip`) and imported on first use.  The
+host's calls the robot gateway never makes (SONAR, SETO, E-STOP, VEL2, HOSTBAUD, whole-packet
+parsing with decode_packet, the client and "auto" decoding) are protocol/wire/p2os_tools.py,
+imported from there (`from protocol.wire import p2os_tools`): on the robot their code would take
+MicroPython heap for good.
 """
 
 import struct
@@ -69,10 +73,10 @@ SETRA = 23  # int: rotational accel (+) / decel (-), deg/s^2
 SONAR = 28  # int: 1 enable / 0 disable the sonar
 STOP = 29  # stop the robot
 DIGOUT = 30  # int: set the digital output lines
-VEL2 = 32  # int: independent wheel velocities, see vel2()
+VEL2 = 32  # int: independent wheel velocities, see p2os_tools.vel2()
 IOREQUEST = 40  # int: request IO packets (type 0xF0)
 BUMPSTALL = 44  # int: stall on bumper hit, 0 none, 1 front, 2 rear, 3 both
-HOSTBAUD = 50  # int: host port baud code, see HOSTBAUD_CODES
+HOSTBAUD = 50  # int: host port baud code, see p2os_tools.HOSTBAUD_CODES
 ESTOP = 55  # emergency stop, overrides deceleration
 
 COMMAND_NAMES = {
@@ -107,8 +111,6 @@ COMMAND_NAMES = {
 SYNC_NAMES = {SYNC0: "SYNC0", SYNC1: "SYNC1", SYNC2: "SYNC2"}
 # COMMAND_NUMBERS (name -> number, the SYNCs' too) is in p2os_server.py: only a command given by
 # name needs it.
-
-HOSTBAUD_CODES = {9600: 0, 19200: 1, 38400: 2, 57600: 3, 115200: 4}
 
 # VEL2 argument: left wheel in the high byte, right wheel in the low byte, each a signed byte in
 # units of VEL2_UNIT_MM_S (ARIA ArRobotPacketSender::com2Bytes(VEL2, left, right) and
@@ -270,34 +272,6 @@ def build_packet(data):
     return _frame(data)
 
 
-def parse_packet(raw):
-    """Check one whole packet and return its data (type/command byte first)."""
-    raw = _as_bytes(raw, "packet")
-    if len(raw) < 6:
-        raise P2OSError(
-            f"packet too short: {len(raw)} bytes, a P2OS packet has at least 6 "
-            "(FA FB count data ck ck)"
-        )
-    if raw[0] != 0xFA or raw[1] != 0xFB:
-        raise P2OSError(f"bad header {raw[0]:02X} {raw[1]:02X}, expected FA FB")
-    count = raw[2]
-    if count < 3 or count > MAX_COUNT:
-        raise P2OSError(f"count byte {count} out of range 3..{MAX_COUNT}")
-    if len(raw) != count + 3:
-        raise P2OSError(
-            f"count mismatch: count byte {count} means a {count + 3}-byte packet, got "
-            f"{len(raw)} bytes"
-        )
-    data = raw[3:-2]
-    sent = (raw[-2] << 8) | raw[-1]
-    calc = checksum(data)
-    if sent != calc:
-        raise P2OSError(
-            f"checksum mismatch: packet carries 0x{sent:04X}, data sums to 0x{calc:04X}"
-        )
-    return data
-
-
 # -- commands (client -> robot) -------------------------------------------------------------------
 def command_name(cmd):
     return COMMAND_NAMES.get(cmd, f"CMD_{cmd}")
@@ -372,20 +346,8 @@ def enable(on):
     return command(ENABLE, 1 if on else 0)
 
 
-def sonar(on):
-    return command(SONAR, 1 if on else 0)
-
-
-def seto():
-    return command(SETO)
-
-
 def stop():
     return command(STOP)
-
-
-def estop():
-    return command(ESTOP)
 
 
 def vel(mm_s):
@@ -396,31 +358,6 @@ def vel(mm_s):
 def rvel(deg_s):
     """RVEL: rotational velocity in deg/s (rounded), counter-clockwise positive."""
     return command(RVEL, _number("RVEL deg/s", deg_s))
-
-
-def vel2_arg(left_mm_s, right_mm_s):
-    """The signed 16-bit VEL2 argument: left wheel high byte, right low byte, 20 mm/s units."""
-    lo = -VEL2_MAX_UNITS * VEL2_UNIT_MM_S
-    hi = VEL2_MAX_UNITS * VEL2_UNIT_MM_S
-    units = []
-    for what, v in (("VEL2 left mm/s", left_mm_s), ("VEL2 right mm/s", right_mm_s)):
-        v = _number(what, v)
-        if v < lo or v > hi:
-            raise P2OSError(f"{what} = {v} out of range {lo}..{hi}")
-        units.append(int(round(v / VEL2_UNIT_MM_S)))
-    word = ((units[0] & 0xFF) << 8) | (units[1] & 0xFF)
-    return word - 0x10000 if word & 0x8000 else word
-
-
-def vel2(left_mm_s, right_mm_s):
-    """VEL2: independent wheel velocities in mm/s, sent in 20 mm/s (2 cm/s) steps."""
-    return command(VEL2, vel2_arg(left_mm_s, right_mm_s))
-
-
-def hostbaud(baud):
-    if baud not in HOSTBAUD_CODES:
-        raise P2OSError(f"HOSTBAUD: unsupported baud {baud!r}, use one of 9600 .. 115200")
-    return command(HOSTBAUD, HOSTBAUD_CODES[baud])
 
 
 # -- SYNC2 reply (robot -> client) ----------------------------------------------------------------
@@ -525,7 +462,8 @@ def _generic(data, raw):
 def decode_data(data, direction="auto", raw=None):
     """Decode packet data (checksum already verified) in the given direction.
 
-    "client": a command (raises P2OSError if malformed).
+    "client": a command (raises P2OSError if malformed).  Its decoding and "auto"'s are in
+    protocol/wire/p2os_tools.py (the robot gateway decodes only "server").
     "server": SYNC echo, SYNC2 reply, SIP (raise if malformed) or, for any other type byte,
     Decoded("PACKET", {"type", "data"}).
     "auto" (a capture with both directions) never raises; per packet:
@@ -542,10 +480,6 @@ def decode_data(data, direction="auto", raw=None):
         raw = _frame(data)
     if not data:
         raise P2OSError("packet data is empty")
-    if direction == "client":
-        from .p2os_server import parse_command  # (the robot's side: see __getattr__ below)
-
-        return parse_command(data, raw)
     if direction == "server":
         t = data[0]
         if len(data) == 1 and t in SYNC_NAMES:
@@ -555,30 +489,11 @@ def decode_data(data, direction="auto", raw=None):
         if t in SIP_TYPES:
             return decode_sip(data, raw)
         return _generic(data, raw)
-    if direction != "auto":
+    if direction not in DIRECTIONS:
         raise P2OSError(f"direction must be one of {DIRECTIONS}, not {direction!r}")
-    from .p2os_server import parse_command
+    from .p2os_tools import decode_client  # (what the robot gateway never decodes: see there)
 
-    if len(data) == 1:
-        return parse_command(data, raw)
-    tries = []
-    if data[0] in SIP_TYPES and len(data) >= SIP_MIN_LEN:
-        tries.append(decode_sip)
-    if data[0] == SYNC2:
-        tries.append(decode_sync2_reply)
-    tries.append(parse_command)
-    for fn in tries:
-        try:
-            return fn(data, raw)
-        except P2OSError:
-            pass
-    return _generic(data, raw)
-
-
-def decode_packet(raw, direction="auto"):
-    """parse_packet + decode_data for one whole packet."""
-    raw = _as_bytes(raw, "packet")
-    return decode_data(parse_packet(raw), direction, raw)
+    return decode_client(data, direction, raw)
 
 
 # -- streaming ------------------------------------------------------------------------------------
@@ -752,7 +667,8 @@ class P2OSDecoder:
 def __getattr__(name):
     """The robot's (server's) side, protocol/wire/p2os_server.py (encode_sip, parse_command, ...),
     imported on first use: the robot gateway needs none of it, and under MicroPython its code
-    would take heap for good."""
+    would take heap for good.  (The host's calls the robot gateway never makes are imported from
+    protocol/wire/p2os_tools.py by their users, not through here.)"""
     from . import p2os_server
 
     try:

@@ -8,7 +8,7 @@ import json
 import sys
 from binascii import hexlify, unhexlify
 
-from protocol.wire import p2os
+from protocol.wire import p2os, p2os_tools
 from protocol.wire.errors import P2OSError
 
 
@@ -44,7 +44,8 @@ def check_decoded(i, d, want):
 
 
 def build(spec):
-    fn = getattr(p2os, spec[0])
+    # (the calls the robot gateway never makes, VEL2 and the like, are in p2os_tools)
+    fn = getattr(p2os_tools if hasattr(p2os_tools, spec[0]) else p2os, spec[0])
     return fn(*unjson(spec[1:]))
 
 
@@ -56,7 +57,7 @@ def check(i, v):
             got = build(v["build"])
             if hexs(got) != v["raw"]:
                 fail(i, "encode " + v["build"][0], hexs(got), v["raw"])
-        check_decoded(i, p2os.decode_packet(raw, v["direction"]), v)
+        check_decoded(i, p2os_tools.decode_packet(raw, v["direction"]), v)
     elif kind == "checksum":
         got = p2os.checksum(unhexlify(v["data"]))
         if got != v["value"]:
@@ -78,7 +79,7 @@ def check(i, v):
             if "build" in v:
                 build(v["build"])
             else:
-                p2os.decode_packet(unhexlify(v["raw"]), v["direction"])
+                p2os_tools.decode_packet(unhexlify(v["raw"]), v["direction"])
         except P2OSError as e:
             if v["contains"] not in str(e):
                 fail(i, "error message", str(e), v["contains"])
