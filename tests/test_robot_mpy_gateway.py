@@ -31,12 +31,11 @@ from sim_devices.home import Home
 from sim_devices.nightstand_board import hand_mv
 
 ROOT = Path(__file__).resolve().parent.parent
-# The heap the gateway runs in (micropython -X heapsize).  The target is 256K (an RP2350, or an
-# ESP32 without PSRAM); on this 64-bit unix port its code (the .mpy tree) stays at about 236 KB
-# and a mission peaks at about 268-272 KB live: it ran in 276K, not in 272K (README, Known gaps),
-# and is held to 280K here.
-HEAP = "280K"
-HEAP_BYTES = 280 * 1024
+# The heap the gateway runs in (micropython -X heapsize): 256K, an RP2350's, or an ESP32's without
+# PSRAM.  On this 64-bit unix port its code (the .mpy tree, its text constants interned: see
+# host/robot/mpy_build.py) stays at about 207 KB and a mission peaks at about 240 KB live.
+HEAP = "256K"
+HEAP_BYTES = 256 * 1024
 
 
 class MpyRobot:

@@ -19,6 +19,15 @@ recompiled when its source is newer than its .mpy or mpy-cross or its options (M
 changed.  Tracebacks under MicroPython then name the module (host.robot.base) and function, with
 no line numbers: the line tables were 5 KB of a 256 KB heap.
 
+The build also writes STRINGS (build/mpy/robot_strings.txt): the text constants (error messages,
+format strings, names in constant tuples) of the modules the gateway keeps, one a line, read from
+their .mpy files.  The start-up (host/robot/mpy_start.py) interns them before it imports those
+modules, and MicroPython's loader then makes each such constant the interned string that already
+exists instead of a string object of its own (a 32-byte header and a copy of the text in blocks
+of 32): on the 64-bit unix port that kept ~21 KB less of the gateway's code in the heap, and
+identical texts in two modules are one.  Interned strings cost their text and a slot in the
+string pool's last block, which the gateway's names leave mostly free (see STRINGS below).
+
 `gateway_command(robot.toml, heap)` is the command line that runs the robot gateway under
 MicroPython (host/robot/mpy_main.py): the tree built, robot.json written beside the TOML.  It runs
 the tree's launcher script (LAUNCHER, written by build), not `-m host.robot.mpy_main`: with `-m`
@@ -29,11 +38,14 @@ script's own directory comes first instead, so the launcher imports the .mpy tre
 
 from __future__ import annotations
 
+import ast
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+from .mpy_start import CORES, STRINGS
 
 ROOT = Path(__file__).resolve().parent.parent.parent
 DEFAULT_OUT = ROOT / "build" / "mpy"
@@ -73,6 +85,18 @@ from host.robot.mpy_main import main
 
 sys.exit(main(sys.argv[1:]))
 """
+
+
+# The text constants of the modules the gateway keeps, for the start-up to intern (see the module
+# docstring): written at the top of the tree.  Which modules: those that the start-up's CORES
+# (host/robot/mpy_start.py) import when the module runs (not in a function: those load on first
+# use, and may never), less those loaded before (mpy_main's and mpy_start's own imports).
+# (STRINGS, the file's name, and CORES are mpy_start's)
+_START = "host/robot/mpy_start.py"
+_MAIN = "host/robot/mpy_main.py"
+# MicroPython's interned strings hold at most 255 bytes (a one-byte length); a line break cannot
+# be one line of the file, and a NUL would end the text early: such constants stay as they are.
+_QSTR_MAX = 255
 
 
 # mpy-cross options, for the heap the code takes once loaded: no line-number tables (5 KB of the
@@ -164,8 +188,120 @@ def build(
     launcher = out / LAUNCHER
     if not launcher.exists() or launcher.read_text() != _LAUNCHER_TEXT:
         launcher.write_text(_LAUNCHER_TEXT)
+    text = "".join(s + "\n" for s in shared_strings(out, root))
+    strings = out / STRINGS
+    if not strings.exists() or strings.read_text(encoding="utf-8") != text:
+        tmp = strings.with_name(f"{strings.name}.tmp{os.getpid()}")
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, strings)
     stamp.write_text(stamp_text)
     return done
+
+
+# -- the text constants the start-up interns (STRINGS) ---------------------------------------------
+def _imports(rel: str, root: Path) -> list[str]:
+    """The modules (dotted names) a module imports when it runs: its top-level statements and
+    those of its classes, ifs and trys, not its functions' (those import on first use)."""
+    package = _module(rel) if rel.endswith("/__init__.py") else _module(rel).rpartition(".")[0]
+    found = []
+
+    def walk(body):
+        for node in body:
+            if isinstance(node, ast.Import):
+                found.extend(a.name for a in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                base = package
+                for _ in range(node.level - 1):
+                    base = base.rpartition(".")[0]
+                name = node.module or ""
+                if node.level:
+                    name = f"{base}.{name}" if name else base
+                found.append(name)
+                found.extend(f"{name}.{a.name}" for a in node.names)  # submodules, if they are
+            elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            else:
+                for field in ("body", "orelse", "finalbody", "handlers"):
+                    walk(getattr(node, field, None) or [])
+
+    walk(ast.parse((root / rel).read_text()).body)
+    return found
+
+
+def _closure(names: list[str], by_name: dict[str, str], root: Path) -> set[str]:
+    """The compiled modules (relative paths) that importing names loads, packages included."""
+    seen: set[str] = set()
+    todo = list(names)
+    while todo:
+        name = todo.pop()
+        parts = name.split(".")
+        for i in range(1, len(parts) + 1):  # a module's packages are imported first
+            rel = by_name.get(".".join(parts[:i]))
+            if rel is not None and rel not in seen:
+                seen.add(rel)
+                todo.extend(_imports(rel, root))
+    return seen
+
+
+def _vuint(data: bytes, i: int) -> tuple[int, int]:
+    v = 0
+    while True:
+        b = data[i]
+        i += 1
+        v = (v << 7) | (b & 0x7F)
+        if not b & 0x80:
+            return v, i
+
+
+def mpy_str_constants(data: bytes) -> list[str]:
+    """The str constants of a .mpy file (format 6: MicroPython 1.19 and later), in file order:
+    its constant table, tuples' items included, after its table of interned names."""
+    if data[:1] != b"M" or data[1] != 6:
+        raise BuildError(f"not a version 6 .mpy file (header {data[:2].hex()})")
+    n_qstr, i = _vuint(data, 4)
+    n_obj, i = _vuint(data, i)
+    for _ in range(n_qstr):
+        n, i = _vuint(data, i)
+        if not n & 1:  # (odd: one of the interpreter's own names, by number)
+            i += (n >> 1) + 1  # the text and its NUL
+    out = []
+
+    def obj(i: int) -> int:
+        kind = data[i]
+        i += 1
+        if kind in (1, 2, 3, 4):  # None, False, True, Ellipsis
+            return i
+        if kind == 10:  # a tuple
+            n, i = _vuint(data, i)
+            for _ in range(n):
+                i = obj(i)
+            return i
+        n, i = _vuint(data, i)
+        if kind == 5:  # str (and its NUL)
+            out.append(data[i : i + n].decode("utf-8"))
+        return i + n + (1 if kind in (5, 6) else 0)  # (str and bytes end with a NUL)
+
+    for _ in range(n_obj):
+        i = obj(i)
+    return out
+
+
+def shared_strings(out: Path = DEFAULT_OUT, root: Path = ROOT) -> list[str]:
+    """What STRINGS holds: the str constants of the modules the gateway keeps (see STRINGS), each
+    once, module by module (by path), those that can be interned."""
+    by_name = {_module(rel): rel for rel in sources(root)}
+    kept = _closure(list(CORES), by_name, root) - _closure(
+        [_module(_START), _module(_MAIN)], by_name, root
+    )
+    seen: set[str] = set()
+    strings = []
+    for rel in sorted(kept):
+        for s in mpy_str_constants((out / _target(rel)).read_bytes()):
+            n = len(s.encode("utf-8"))
+            if s not in seen and 0 < n <= _QSTR_MAX and not any(c in s for c in "\n\r\0"):
+                seen.add(s)
+                strings.append(s)
+    return strings
 
 
 def micropython_exe() -> str:

@@ -14,6 +14,11 @@ CORES = ("protocol.wire.messages", "protocol.wire.xbee", "protocol.wire.p2os", "
          "host.robot.mpy_gateway")  # fmt: skip
 
 
+# The tree's file of the kept modules' text constants, interned before they load (share_strings;
+# written by host/robot/mpy_build.py at the top of the tree).
+STRINGS = "robot_strings.txt"
+
+
 # The catalog's enum constants the robot side names (M.CAUSE_FAULT, ...): protocol/wire/messages.py
 # makes each on first use, as a global of its own, so its dict grows as they come.  Made here, at
 # start: its last growth is a 3.6 KB block, which mid-run (the nightstand board's first event)
@@ -94,8 +99,32 @@ def load_settings(path):
     return cfg
 
 
+def share_strings():
+    """Intern the text constants of the modules the gateway keeps, from the tree's STRINGS file
+    (host/robot/mpy_build.py), before they are imported: MicroPython's loader then makes each such
+    constant the interned string (its text, in the string pool's chunks) instead of a string object
+    with a copy of the text (~21 KB of the gateway's heap).  Returns how many lines were read; 0 if
+    the tree has no such file (the .py sources: nothing is lost but that memory)."""
+    parts = __file__.split("/")  # .../host/robot/mpy_start.mpy: the tree is three levels up
+    path = "/".join(parts[:-3] + [STRINGS])
+    n = 0
+    try:
+        f = open(path, encoding="utf-8")
+    except OSError:
+        return 0
+    with f:
+        for line in f:
+            # (MicroPython has no sys.intern: looking a name up interns it, whatever the answer)
+            hasattr(None, line[:-1])
+            n += 1
+    gc.collect()
+    return n
+
+
 def load_cores():
-    """The gateway's modules, in CORES order, and the CONSTANTS; returns the Gateway class."""
+    """The gateway's modules, in CORES order, and the CONSTANTS; returns the Gateway class.  Their
+    text constants are interned first (share_strings)."""
+    share_strings()
     for name in CORES:
         __import__(name)
         gc.collect()
