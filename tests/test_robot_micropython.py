@@ -133,6 +133,61 @@ def test_micropython_heap_figures_are_reported(mpy_tree):
     assert _micropython(mpy_tree, "128K").returncode == 0
 
 
+def test_mpy_str_constants_reads_a_modules_text_constants(tmp_path):
+    """The build reads the str constants out of a .mpy (format 6) as mpy-cross wrote them: long
+    texts, f-string templates and the items of a constant tuple, not bytes, numbers or names."""
+    src = tmp_path / "m.py"
+    src.write_text(
+        "NAMES = ('alpha_beta_gamma', 'x y z', 3, 2.5, b'raw bytes here')\n"
+        "def f(a):\n"
+        "    if a > 1.5:\n"
+        "        raise ValueError(f'value {a!r} is out of range for this test')\n"
+        "    return 'a plain long text constant', b'\\x00\\x01', -12345678901234567890\n"
+    )
+    out = tmp_path / "m.mpy"
+    proc = subprocess.run([mpy_build.mpy_cross_exe(), "-o", str(out), str(src)],
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert mpy_build.mpy_str_constants(out.read_bytes()) == [
+        "alpha_beta_gamma", "x y z", "value {!r} is out of range for this test",
+        "a plain long text constant",
+    ]  # fmt: skip
+    with pytest.raises(mpy_build.BuildError):
+        mpy_build.mpy_str_constants(b"M\x05\x00\x1f")
+
+
+def test_the_start_up_shares_the_kept_modules_text_constants(mpy_tree):
+    """robot_strings.txt holds the text constants of the modules the gateway keeps (not those of
+    the config reader, dropped after start, or of what loads on first use), and interning them
+    before the imports keeps the gateway's code in much less heap."""
+    lines = (mpy_tree / mpy_build.STRINGS).read_text(encoding="utf-8").splitlines()
+    assert len(lines) == len(set(lines)) > 300
+    assert "packet data is empty" in lines  # protocol/wire/p2os.py
+    assert not any(s.startswith("HOSTBAUD: unsupported baud") for s in lines)  # p2os_tools
+    assert not any("must be at most" in s for s in lines)  # the config reader's
+    assert all(0 < len(s.encode()) <= 255 for s in lines)
+    code = (
+        "import gc, sys\n"
+        "from host.robot import mpy_start as m\n"
+        "if sys.argv[-1] == 'plain':\n"
+        "    m.share_strings = lambda: 0\n"
+        "gc.collect(); a = gc.mem_alloc(); m.load_cores(); m.forget(); del m\n"
+        "gc.collect(); print(gc.mem_alloc() - a)\n"
+    )
+    kept = {}
+    for how in ("shared", "plain"):
+        proc = subprocess.run(
+            [micropython_exe(), "-X", "heapsize=1024K", "-c", code, how], cwd=mpy_tree,
+            env=dict(os.environ, MICROPYPATH=str(mpy_tree)), capture_output=True, text=True,
+            timeout=60,
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        kept[how] = int(proc.stdout)
+    print(f"the gateway's code kept: {kept['shared']} B with its text constants interned first, "
+          f"{kept['plain']} B without")  # fmt: skip
+    assert kept["plain"] - kept["shared"] > 15_000
+
+
 def test_supervisor_table_holds_the_safety_rules(cpy):
     rows = [r for r in cpy["supervisor"] if isinstance(r[0], str) and len(r) == 6]
     assert len(rows) == 6 * 8 * 3  # every state x every event x three delays
