@@ -46,7 +46,7 @@ soak: $(STAMP)
 SCENARIO ?= demo
 BACKEND  ?= python
 ROBOT    ?= cpython
-ROBOT_HEAP ?= 280K
+ROBOT_HEAP ?= 256K
 demo: $(STAMP)
 ifeq ($(BACKEND),avr)
 	$(MAKE) -s -C firmware images

@@ -9,8 +9,9 @@
   from the .mpy tree, imported largest first with a collection after each (what mpy_start does),
   next to the same modules imported in their natural order and to the .py sources compiled on
   the device (the baselines), what stays allocated (next to the same tree compiled without
-  mpy_build's mpy-cross options, the baseline), what a 256K heap can allocate at all, and each
-  module's share of it with the interned-string pool's size after it.
+  mpy_build's mpy-cross options, and to the tree loaded without its text constants interned
+  first, the baselines), what a 256K heap can allocate at all, and each module's share of it
+  with the interned-string pool's size after it.
 """
 
 from __future__ import annotations
@@ -52,13 +53,17 @@ def smallest_heap_kb(path: Path, script: str, lo: int = 16, hi: int = 4096) -> i
 
 # (then the start-up drops its own code, as mpy_main does)
 ORDERED = "from host.robot import mpy_start as m; m.load_cores(); m.forget(); del m"
+# The same without the kept modules' text constants interned first (mpy_start.share_strings):
+# the baseline, each a string object of its own.
+UNSHARED = ("from host.robot import mpy_start as m; m.share_strings = lambda: 0; m.load_cores(); "
+            "m.forget(); del m")  # fmt: skip
 # What each of mpy_start's CORES adds to the heap kept, in its import order (a module's share
 # includes the submodules it is first to import), and the interned-string pool after each
 # (qstr_info's n_total_bytes: the pool grows by doubling, and each new block of it lands on
 # whichever module's import needs it).
 PER_MODULE = (
     "import gc, micropython\n"
-    "from host.robot import mpy_start as m; gc.collect(); a = gc.mem_alloc()\n"
+    "from host.robot import mpy_start as m; m.share_strings(); gc.collect(); a = gc.mem_alloc()\n"
     "for n in m.CORES:\n"
     "    __import__(n); gc.collect(); b = gc.mem_alloc(); print(n, b - a); a = b\n"
     "    micropython.qstr_info()"
@@ -68,6 +73,8 @@ QSTR = re.compile(r"n_qstr=(\d+), n_str_data_bytes=(\d+), n_total_bytes=(\d+)")
 PLAIN_OUT = ROOT / "build" / "mpy-plain"
 # (the start-up's enum constants made too, as load_cores does: the same work in either order)
 NATURAL = (
+    "from host.robot import mpy_start\n"
+    "mpy_start.share_strings()\n"
     "import host.robot.mpy_gateway\n"
     "from protocol.wire import messages\n"
     "from host.robot.mpy_start import CONSTANTS\n"
@@ -102,8 +109,8 @@ def smallest_code_heap_kb(
     return hi
 
 
-def _kept_kb(cwd: Path, tree: Path = mpy_build.DEFAULT_OUT) -> int:
-    proc = _code(2048, ORDERED + "; import gc; gc.collect(); print(gc.mem_alloc())", cwd, tree)
+def _kept_kb(cwd: Path, tree: Path = mpy_build.DEFAULT_OUT, code: str = ORDERED) -> int:
+    proc = _code(2048, code + "; import gc; gc.collect(); print(gc.mem_alloc())", cwd, tree)
     return int(proc.stdout) // 1024
 
 
@@ -112,6 +119,8 @@ def gateway_heaps() -> None:
     natural = smallest_code_heap_kb(NATURAL)
     sources = smallest_code_heap_kb(ORDERED, ROOT)
     kept, kept_src = _kept_kb(mpy_build.DEFAULT_OUT), _kept_kb(ROOT)
+    unshared = _kept_kb(mpy_build.DEFAULT_OUT, code=UNSHARED)
+    unshared_heap = smallest_code_heap_kb(UNSHARED)
     print("# the robot gateway's main loop (host/robot/mpy_main.py): its modules' import")
     print(f"smallest heap, .mpy, largest first + collections  {ordered:6d} KB")
     print(f"smallest heap, .mpy, natural order (baseline)     {natural:6d} KB   "
@@ -120,13 +129,16 @@ def gateway_heaps() -> None:
           f"({sources / ordered:.2f}x)")  # fmt: skip
     print(f"kept after the imports, .mpy                      {kept:6d} KB   "
           "(target board heap: 256 KB)")  # fmt: skip
+    print(f"kept after the imports, .mpy, text constants not interned first (baseline) "
+          f"{unshared:6d} KB, smallest heap {unshared_heap:6d} KB")  # fmt: skip
     print(f"kept after the imports, .py sources (baseline)    {kept_src:6d} KB")
     mpy_build.build(PLAIN_OUT, options=())
     plain = _kept_kb(PLAIN_OUT, PLAIN_OUT)
     opts = " ".join(mpy_build.MPY_CROSS_OPTIONS)
     print(f"kept after the imports, .mpy without {opts} (baseline) {plain:6d} KB")
     gb = {"natural_order_kb": natural, "py_sources_kb": sources, "kept_py_sources_kb": kept_src,
-          "kept_plain_mpy_kb": plain, "target_board_kb": 256.0}  # fmt: skip
+          "kept_plain_mpy_kb": plain, "kept_unshared_kb": unshared,
+          "unshared_heap_kb": unshared_heap, "target_board_kb": 256.0}  # fmt: skip
     results.figure(
         "mpy_robot.gateway_heap_kb", ordered, "KB", gb, "smallest heap, .mpy, largest first"
     )
@@ -134,6 +146,10 @@ def gateway_heaps() -> None:
     results.figure("mpy_robot.gateway_heap_py_kb", sources, "KB", gb)
     results.figure("mpy_robot.gateway_kept_kb", kept, "KB", gb, "kept after the imports, .mpy")
     results.figure("mpy_robot.gateway_kept_py_kb", kept_src, "KB", gb)
+    results.figure("mpy_robot.gateway_kept_unshared_kb", unshared, "KB", gb,
+                   "kept after the imports, .mpy, text constants not interned first")  # fmt: skip
+    results.figure("mpy_robot.gateway_heap_unshared_kb", unshared_heap, "KB", gb,
+                   "smallest heap, .mpy, text constants not interned first")  # fmt: skip
     results.figure("mpy_robot.gateway_kept_plain_mpy_kb", plain, "KB", gb,
                    f"kept after the imports, .mpy without {opts}")  # fmt: skip
     # What a 256K heap has to give (its allocation tables come out of it): the gateway's peak

@@ -59,8 +59,6 @@ SPEC: dict[str, str] = {
     "at most 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",
     "the other one within 0.6 s": "how long the onset's side stays open (host/pose/tracker.py)",
     "every 8 KB": "the MicroPython loop's GC_EVERY",
-    "24 KB more": "the heap's shortfall: 280 KB needed, 256 KB asked",
-    "a 280 KB heap on": "the heap the demo and the tests give the gateway (--robot-heap 280K)",
     "about 2.4 s at most": "PEER_QUIET_S (2 s) plus a handshake's retries (host/radio/session.py)",
     # protocol and links
     "200 ms": "the board link's last retransmission delay (25, 50, 100, 200 ms)",

@@ -63,7 +63,7 @@ NEAR_SPEED_MPS = 0.3
 SPEED_WINDOW_S = 1.0  # speeds from the true track over this long (the truth is polled at ~10 Hz)
 ROBOT_RADIUS_M = 0.35  # the P3-AT with its bumpers (for the installer's choice of points)
 ARRIVED_M = 0.15  # a trip's end within this of its goal counts as arrived (the truth)
-MPY_HEAP = "280K"  # what the MicroPython robot gateway needs on the 64-bit unix port (README)
+MPY_HEAP = "256K"  # the MicroPython robot gateway's heap (an RP2350's; README)
 LOG_EVENTS = ("mission", "bed", "plan", "replan", "path", "safety_stop", "nightstand", "arrived",
               "state", "error")  # fmt: skip
 

@@ -242,8 +242,10 @@ def test_the_full_mission_with_the_robot_gateway_under_micropython(tmp_path, hel
     print(f"full mission under MicroPython ({HEAP} heap): heap peak {stopped['heap_peak']} "
           f"bytes; longest pass {stopped['max_pass_ms']} ms, {stopped['alloc_per_pass']} bytes "
           f"a pass; dispatch to arrival {summary['dispatch_to_arrival_s']:.1f} s")  # fmt: skip
+    # (238-240 KB measured: a 256K heap lets it allocate 253 KB, and the rest is the room the
+    # loop's garbage needs between two collections)
     held("MicroPython mission: heap peak (live, after a collection)", stopped["heap_peak"] / 1024,
-         "<=", 274, "KB")  # fmt: skip
+         "<=", 246, "KB")  # fmt: skip
     # A pass is CPU work, and the other jobs on a loaded machine take the CPU mid-pass: 27-52 ms
     # on a quiet one, up to 171 ms under a load of 1.5 per core.
     load = os.getloadavg()[0] / (os.cpu_count() or 1)

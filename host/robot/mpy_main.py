@@ -2,7 +2,7 @@
 
     python -m host.robot.json_config robot.toml          # once, on CPython: robot.json beside it
     python -m host.robot.mpy_build                       # once: the .mpy tree in build/mpy
-    micropython -X heapsize=280K build/mpy/nightstand_robot.py robot.json
+    micropython -X heapsize=256K build/mpy/nightstand_robot.py robot.json
 
 (the tree's launcher script, not `-m host.robot.mpy_main`: `-m` puts the current directory first
 on the import path, so started in the repository it would compile the .py sources on the device;
@@ -23,8 +23,10 @@ CPython gateway's `_apply`.  The idle pass allocates nothing but the floats of i
 readings (boxed on a 64-bit unix port); the config reader is dropped from memory after start.
 
 Memory: a 256 KB heap is mostly code.  The start-up (host/robot/mpy_start.py) loads the config
-reader first and drops it once read; then the big modules are imported largest first, with a
-collection after each: imported in the order their imports happen to run, the same code does not
+reader first and drops it once read; then it interns the text constants of the modules that
+stay (the tree's robot_strings.txt, host/robot/mpy_build.py), so that each loads as that interned
+string and not as a string object with a copy of its own (~21 KB less); then the big modules are
+imported largest first, with a collection after each: imported in the order their imports happen to run, the same code does not
 fit in a heap half as large again (the loader needs contiguous blocks that the garbage of earlier
 imports has cut up).  The start-up's own code is dropped too once the Gateway is built.  The loop
 then collects every GC_EVERY bytes allocated (why: at GC_EVERY below).  `status.json` and the last
@@ -52,7 +54,7 @@ from .mpy_state import GatewayError, Log
 # allocates ~11 KB a pass (boxed floats, decoded messages), and garbage left to fill the whole
 # heap scatters what stays alive through it, so a 352-byte dict (a SIP's fields) no longer found
 # room in a heap with ~20 KB free.  ~0.8 ms a collection; a mission then ran in 296K (without it,
-# one failed in 304K; since then the code and the live data shrank: it runs in 280K).
+# one failed in 304K; since then the code and the live data shrank: it runs in 256K).
 GC_EVERY = 8 * 1024
 
 
