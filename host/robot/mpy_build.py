@@ -26,7 +26,8 @@ modules, and MicroPython's loader then makes each such constant the interned str
 exists instead of a string object of its own (a 32-byte header and a copy of the text in blocks
 of 32): on the 64-bit unix port that kept ~21 KB less of the gateway's code in the heap, and
 identical texts in two modules are one.  Interned strings cost their text and a slot in the
-string pool's last block, which the gateway's names leave mostly free (see STRINGS below).
+string pool, whose last block (made for 1 280 on this port) the gateway's names alone left more
+than half empty; with the texts it has room for ~450 more (README, Known gaps).
 
 `gateway_command(robot.toml, heap)` is the command line that runs the robot gateway under
 MicroPython (host/robot/mpy_main.py): the tree built, robot.json written beside the TOML.  It runs
