@@ -26,12 +26,12 @@ Memory: a 256 KB heap is mostly code.  The start-up (host/robot/mpy_start.py) lo
 reader first and drops it once read; then it interns the text constants of the modules that
 stay (the tree's robot_strings.txt, host/robot/mpy_build.py), so that each loads as that interned
 string and not as a string object with a copy of its own (~21 KB less); then the big modules are
-imported largest first, with a collection after each: imported in the order their imports happen to run, the same code does not
-fit in a heap half as large again (the loader needs contiguous blocks that the garbage of earlier
-imports has cut up).  The start-up's own code is dropped too once the Gateway is built.  The loop
-then collects every GC_EVERY bytes allocated (why: at GC_EVERY below).  `status.json` and the last
-log line report the heap's peak (live bytes after a collection, sampled with the status) and the
-loop's longest pass.
+imported largest first, with a collection after each: imported in the order their imports happen
+to run, the same code needed a larger heap (the loader needs contiguous blocks that the garbage
+of earlier imports has cut up).  The start-up's own code is dropped too once the Gateway is
+built.  The loop then collects every GC_EVERY bytes allocated (why: at GC_EVERY below).
+`status.json` and the last log line report the heap's peak (live bytes after a collection,
+sampled with the status) and the loop's longest pass.
 
 Stopping: SIGINT (KeyboardInterrupt) or an exception stops the base (STOP + CLOSE), sends the
 last MISSION_STATE, closes the ports and writes the last status.  On SIGINT the STOP + CLOSE go out
