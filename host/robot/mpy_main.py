@@ -69,17 +69,30 @@ def main(argv):
         cfg = mpy_start.load_settings(argv[0])
         log = Log(cfg["log_level"])
         gc.collect()
-        gw = mpy_start.load_cores()(cfg, log)
+        gateway = mpy_start.load_cores()
     except GatewayError as e:
-        log.event("error", e.reason, 40)
-        sys.stderr.write("nightstand robot: %s\n" % e.reason)
-        return 2
+        return _refused(log, e)
     finally:
         mpy_start.forget()
+    # The start-up's code goes before the Gateway is built: built first, its buffers (the P2OS
+    # decoder's, the odometry ring) had to fit in what the imports and it left: the start-up
+    # needed a 252K heap, where 248K does now.
     del mpy_start
+    gc.collect()
+    try:
+        gw = gateway(cfg, log)
+    except GatewayError as e:
+        return _refused(log, e)
+    del gateway
     gc.collect()
     gc.threshold(GC_EVERY)  # (see GC_EVERY)
     return gw.run()
+
+
+def _refused(log, e):
+    log.event("error", e.reason, 40)
+    sys.stderr.write("nightstand robot: %s\n" % e.reason)
+    return 2
 
 
 if __name__ == "__main__":

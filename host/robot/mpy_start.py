@@ -107,16 +107,18 @@ def share_strings():
     the tree has no such file (the .py sources: nothing is lost but that memory)."""
     parts = __file__.split("/")  # .../host/robot/mpy_start.mpy: the tree is three levels up
     path = "/".join(parts[:-3] + [STRINGS])
-    n = 0
     try:
-        f = open(path, encoding="utf-8")
+        with open(path, encoding="utf-8") as f:
+            texts = f.read().split("\n")
     except OSError:
         return 0
-    with f:
-        for line in f:
-            # (MicroPython has no sys.intern: looking a name up interns it, whatever the answer)
-            hasattr(None, line[:-1])
-            n += 1
+    # All read first, then all interned: the pool's chunks then grow in place, one after the other,
+    # above the texts read (interned as each line came, each chunk stopped at the next line read,
+    # and the lines' garbage left the bottom of the heap in small holes).
+    for s in texts:
+        hasattr(None, s)  # (MicroPython has no sys.intern: a look-up interns the name it is given)
+    n = len(texts) - 1  # (the file ends with a line break)
+    del texts
     gc.collect()
     return n
 
