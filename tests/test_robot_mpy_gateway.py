@@ -33,7 +33,7 @@ from sim_devices.nightstand_board import hand_mv
 ROOT = Path(__file__).resolve().parent.parent
 # The heap the gateway runs in (micropython -X heapsize): 256K, an RP2350's, or an ESP32's without
 # PSRAM.  On this 64-bit unix port its code (the .mpy tree, its text constants interned: see
-# host/robot/mpy_build.py) stays at about 207 KB and a mission peaks at about 240 KB live.
+# host/robot/mpy_build.py) stays at about 206 KB and a mission peaks at about 238 KB live.
 HEAP = "256K"
 HEAP_BYTES = 256 * 1024
 
@@ -242,7 +242,7 @@ def test_the_full_mission_with_the_robot_gateway_under_micropython(tmp_path, hel
     print(f"full mission under MicroPython ({HEAP} heap): heap peak {stopped['heap_peak']} "
           f"bytes; longest pass {stopped['max_pass_ms']} ms, {stopped['alloc_per_pass']} bytes "
           f"a pass; dispatch to arrival {summary['dispatch_to_arrival_s']:.1f} s")  # fmt: skip
-    # (238-240 KB measured: a 256K heap lets it allocate 253 KB, and the rest is the room the
+    # (237-238 KB measured: a 256K heap lets it allocate 253 KB, and the rest is the room the
     # loop's garbage needs between two collections)
     held("MicroPython mission: heap peak (live, after a collection)", stopped["heap_peak"] / 1024,
          "<=", 246, "KB")  # fmt: skip
