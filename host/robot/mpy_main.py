@@ -28,7 +28,7 @@ stay (the tree's robot_strings.txt, host/robot/mpy_build.py), so that each loads
 string and not as a string object with a copy of its own (~21 KB less); then the big modules are
 imported largest first, with a collection after each: imported in the order their imports happen
 to run, the same code needed a larger heap (the loader needs contiguous blocks that the garbage
-of earlier imports has cut up).  The start-up's own code is dropped too once the Gateway is
+of earlier imports has cut up).  The start-up's own code is dropped too, before the Gateway is
 built.  The loop then collects every GC_EVERY bytes allocated (why: at GC_EVERY below).
 `status.json` and the last log line report the heap's peak (live bytes after a collection,
 sampled with the status) and the loop's longest pass.
