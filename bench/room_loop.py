@@ -2,7 +2,7 @@
 
 `nightstand room run` runs as a process on the emulated home (the test suite's state files and
 robot side, bench/room_rig.py).  The person sits up, then a box is pushed onto
-the path three times, so the gateway plans and replans while it keeps the heartbeats (0.5 s) and
+the path three times, so the gateway plans and replans while it keeps the heartbeats (0.2 s) and
 the pose fixes (every frame) going.  Figures:
 - the gateway's own worst stall (host/reactor stats, from its status file) and which callback;
 - what the same plans would have held the loop if run on it (their time on the worker: the
@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from bench import results
+from host.room.app import HEARTBEAT_PERIOD_S
 
 BUDGET_MS = 50.0
 REVALIDATING_S = 10.0  # driving (as the room sees it) with the path re-checked all along
@@ -111,10 +112,11 @@ def main() -> None:
           f"(what the loop would stall planning inline: {max(took) / max(stall, 1e-3):.1f}x "
           "the stall measured)")  # fmt: skip
     print(f"  idle loop floor, this run  {idle_stall:7.2f} ms  (bench/reactor, no work at all)")
-    print(f"  at the robot: HEARTBEAT worst gap {_gaps(beats) * 1000:.0f} ms (period 500), "
+    print(f"  at the robot: HEARTBEAT worst gap {_gaps(beats) * 1000:.0f} ms (period "
+          f"{HEARTBEAT_PERIOD_S * 1000:.0f}), "
           f"POSE_FIX worst gap {_gaps(fixes) * 1000:.0f} ms ({len(fixes)} fixes, "
           f"{len(fixes) / max(fixes[-1] - fixes[0], 1e-3):.1f}/s), any room frame worst gap "
-          f"{_gaps(frames) * 1000:.0f} ms (the robot stops past 500)")  # fmt: skip
+          f"{_gaps(frames) * 1000:.0f} ms (the robot stops past its radio_timeout_s)")  # fmt: skip
     print(f"  in the gateway: perception {loop['perception_max_ms']:.0f} ms max a frame (worker), "
           f"frame arrival -> fix sent {loop['frame_to_fix_max_ms']:.0f} ms max")  # fmt: skip
 

@@ -27,10 +27,12 @@ import pytest
 from e2e import Installed, Night, at, data_frames, dist, install_once
 
 CUT_S = 3.0
-SILENCE_STOP_S = 0.5  # the robot's radio_timeout_s: the base is told to stop by then ...
+# The radio cut and the room gateway killed: the base told to stop within 0.5 s (issue 11), by
+# the robot's radio_timeout_s (0.4 s) after the last frame, a control step and the truth's
+# polling (0.37-0.54 s with the 0.5 s timeout it had, on a loaded machine)
+SILENCE_STOP_S = 0.5
 SIGTERM_STOP_S = 0.2
 WATCHDOG_S = 2.0  # P2OS's own
-SLACK_S = 0.25  # ... plus a control step and the truth's polling, on a loaded 2-core machine
 DECEL = 0.6  # [base] stop_decel_mps2: standstill follows v / DECEL after the stop
 # A trip's end from its goal (truth): the README's 1-8 cm with room for a busier machine (three
 # rough nights at a load of 7-10 on 2 cores: 1.6-4.4 cm), not the 15 cm that counts as arrived.
@@ -292,7 +294,7 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     night.drive_until(0.25, 20)
     t0 = time.monotonic()
     night.post("/radio", {"cut_s": CUT_S})
-    base_stop(night, held, t0, SILENCE_STOP_S, "radio cut", SLACK_S)
+    base_stop(night, held, t0, SILENCE_STOP_S, "radio cut")
     t_on = night.wait(lambda: night.speed() > 0.1, CUT_S + 10, "the trip resumed")
     assert t_on - t0 >= CUT_S - 0.1, "moving again while the radio was still cut"
     print(f"the trip resumed {t_on - t0 - CUT_S:.2f} s after the radio came back")
@@ -305,7 +307,7 @@ def test_cuts_and_kills_mid_drive_stop_the_base_and_the_mission_resumes(night: N
     time.sleep(1.0)
     t0 = time.monotonic()
     night.signal("room", signal.SIGKILL)
-    base_stop(night, held, t0, SILENCE_STOP_S, "room gateway killed", SLACK_S)
+    base_stop(night, held, t0, SILENCE_STOP_S, "room gateway killed")
     old = night.captured()
     t_dead = time.time()
     night.start_gateway("room")

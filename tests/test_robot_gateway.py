@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 START = (0.5, 0.5)  # the paper scenario's base
 GOAL = (2.6, 0.5)  # 2.1 m east, clear of the table and far from the bed
 FIX_PERIOD_S = 0.1
-BEAT_PERIOD_S = 0.5
+BEAT_PERIOD_S = 0.2  # as the room gateway sends them (host/room/app.py HEARTBEAT_PERIOD_S)
 PERSON_PERIOD_S = 0.5
 
 

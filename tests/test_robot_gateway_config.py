@@ -29,10 +29,10 @@ def test_the_template_sections_are_read_and_reach_the_core(tmp_path):
     p.write_text(ROBOT_TOML)
     s = load_gateway_config(str(p), "robot")
     assert s.base.max_speed_mps == 0.5 and s.base.baud == 9600
-    assert s.safety.radio_timeout_s == 0.5 and s.safety.near_speed_mps == 0.3
+    assert s.safety.radio_timeout_s == 0.4 and s.safety.near_speed_mps == 0.3
     assert s.safety.bedside is None and s.follower.lookahead_m == 0.35
     app = RobotApp(app_config(s))
-    assert app.gov.max_speed == 0.5 and app.sup.radio_timeout_s == 0.5
+    assert app.gov.max_speed == 0.5 and app.sup.radio_timeout_s == 0.4
     assert app.follower.max_fix_age_s == s.safety.fix_max_age_s
 
 
@@ -52,7 +52,7 @@ def test_the_template_and_the_core_take_their_defaults_from_the_one_table():
         fo = app.follower
         got.append((app.max_speed, app.sup.radio_timeout_s, app.gov.near_m, app.gov.bedside,
                     fo.lookahead_m, fo.max_off_path_m, fo.brake))  # fmt: skip
-    assert got[0] == got[1] == (0.5, 0.5, 1.0, None, 0.35, 0.4, 0.6)
+    assert got[0] == got[1] == (0.5, 0.4, 1.0, None, 0.35, 0.4, 0.6)
 
 
 def test_sections_may_be_left_out(tmp_path):

@@ -129,9 +129,9 @@ def _check(doc: dict) -> None:
     assert abs(doc["x"] - 1.5) < 0.05 and abs(doc["y"]) < 0.05
     assert doc["statuses"] == [0]  # PATH_STATUS ACCEPTED, once
     assert doc["pose_count"] > 20
-    # the room fell silent after the arrival: stopped within the 0.5 s radio timeout
+    # the room fell silent after the arrival: stopped within the 0.4 s radio timeout
     (after, reason), *_ = doc["missions"]
-    assert 0.45 <= after <= 0.55 and reason == 3  # StopReason LINK_LOST
+    assert 0.35 <= after <= 0.45 and reason == 3  # StopReason LINK_LOST
     assert doc["why"] == "radio_silent" and doc["supervisor"] == "holding"
     assert doc["trips"] and doc["trips"][0]["end"] == "arrived"
     assert doc["trips"][0]["avg_speed_mps"] > 0.25

@@ -161,10 +161,11 @@ def test_radio_cut_stops_the_base_and_the_trip_resumes(rig, held):
         time.sleep(0.005)
     told = time.monotonic() - t0
     print(f"radio cut: the MicroPython gateway told the base STOP after {told * 1000:.0f} ms "
-          "(radio_timeout_s 0.5 s)")  # fmt: skip
+          "(radio_timeout_s 0.4 s)")  # fmt: skip
     # the timeout, then one pass of the loop and the serial line: a pass takes up to 0.2 s on
-    # a loaded machine (0.52-0.56 s in all, 0.70 s once in make test's parallel pass)
-    held("MicroPython gateway: radio cut -> base told to stop", told, "<", 0.5 + 0.3, "s")
+    # a loaded machine (0.52-0.56 s in all with the 0.5 s timeout it had, 0.70 s once in make
+    # test's parallel pass)
+    held("MicroPython gateway: radio cut -> base told to stop", told, "<", 0.4 + 0.4, "s")
     time.sleep(1.0)
     room.sending = True
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 30, "arrival after")

@@ -198,7 +198,8 @@ def test_radio_silence_stops_the_base_and_the_trip_resumes(rig):
     room.run(2.5, every=watch)
     stops = [g for g in child.seen if g.get("ev") == "stop"]
     assert stops and stops[-1]["why"] == "radio_silent"
-    # Stated time: radio_timeout_s (0.5 s) to decide, then braking at stop_decel_mps2 (0.6),
+    # Stated time: radio_timeout_s (0.4 s; 0.5 s the most allowed) to decide, then braking at
+    # stop_decel_mps2 (0.6),
     # plus 0.2 s for the loop's tick, the serial line and this test's 50 ms sampling.
     assert stopped_at, "the base never stopped"
     assert stopped_at[0] - cut < 0.5 + v_top[0] / 0.6 + 0.2, (stopped_at[0] - cut, v_top)

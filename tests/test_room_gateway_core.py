@@ -11,6 +11,7 @@ from host.planning.grid import GridFrame
 from host.pose.events import BedEvent
 from host.radio.telemetry import FLAG_ARRIVED, FLAG_STOPPED
 from host.room.app import (
+    HEARTBEAT_PERIOD_S,
     BedClock,
     BedShape,
     Command,
@@ -273,7 +274,8 @@ def test_heartbeats_keep_their_period_when_ticks_are_late() -> None:
             c.tick(now)
             beats += [now for o in c.drain() if isinstance(o, Send) and o.name == "HEARTBEAT"]
     gaps = np.diff(beats[1:])
-    assert abs(np.mean(gaps) - 0.5) < 0.01 and gaps.max() < 0.56
+    assert abs(np.mean(gaps) - HEARTBEAT_PERIOD_S) < 0.01
+    assert gaps.max() < HEARTBEAT_PERIOD_S + 0.06  # a tick late (0.04 s) and the grid's 13 ms
 
 
 def test_the_bed_clock_goes_on_through_a_wrap_and_a_board_restart() -> None:

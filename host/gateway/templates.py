@@ -207,8 +207,9 @@ max_turn_dps = 60      # top turn rate (5..180 deg/s)
 stop_decel_mps2 = 0.6  # how hard the base brakes on a safety stop (0.05..2.0 m/s^2)
 
 [safety]
-# The base is stopped when no valid frame came from the room for this long (0.1..0.5 s) ...
-radio_timeout_s = 0.5
+# The base is stopped when no valid frame came from the room for this long (0.1..0.5 s; the
+# room sends one at least every 0.2 s, and every camera frame while it sees the robot) ...
+radio_timeout_s = 0.4
 # ... or when the newest camera fix of the robot is older than this while driving (0.2..2.0 s).
 fix_max_age_s = 1.0
 near_person_m = 1.0    # within this of the person (1.0..3.0 m) ...

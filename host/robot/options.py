@@ -26,7 +26,7 @@ OPTIONS = {
         ("stop_decel_mps2", NUMBER, 0.6, 0.05, 2.0),
     ),
     "safety": (
-        ("radio_timeout_s", NUMBER, 0.5, 0.1, 0.5),
+        ("radio_timeout_s", NUMBER, 0.4, 0.1, 0.5),
         ("fix_max_age_s", NUMBER, 1.0, 0.2, 2.0),
         ("near_person_m", NUMBER, 1.0, 1.0, 3.0),
         ("near_speed_mps", NUMBER, 0.3, 0.05, 0.3),

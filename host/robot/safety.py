@@ -18,7 +18,7 @@ unknown robot position (x or y None) means `near_speed`.
 
 SafetySupervisor: may the base move at all, and when must it be told STOP.
 
-    sup = SafetySupervisor(radio_timeout_s=0.5, fix_max_age_s=1.0)
+    sup = SafetySupervisor(radio_timeout_s=0.4, fix_max_age_s=1.0)
     why = sup.handle(RadioHeard(now))  # any authenticated frame from the room
     why = sup.handle(Tick(now))        # at least at sup.next_deadline()
     if why is not None: base.halt()    # STOP now; `why` is the reason (a short word)
@@ -133,7 +133,7 @@ _EVENTS = (Tick, RadioHeard, PoseFix, Go, Stop, Connecting, Connected, Shutdown)
 class SafetySupervisor:
     """Decides when the base may move; see the module docstring."""
 
-    def __init__(self, radio_timeout_s=0.5, fix_max_age_s=1.0):
+    def __init__(self, radio_timeout_s=0.4, fix_max_age_s=1.0):
         for name, value in (("radio_timeout_s", radio_timeout_s), ("fix_max_age_s", fix_max_age_s)):
             if not finite(value) or value <= 0:
                 raise SafetyError("bad_config", "%s = %r: must be a number > 0" % (name, value))

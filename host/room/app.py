@@ -60,9 +60,12 @@ from host.room.coordinator import (
 from host.room.service_point import Place, ServicePoints
 from protocol.wire import messages as M
 
-HEARTBEAT_PERIOD_S = 0.5
+# The robot stops after its radio_timeout_s (0.4 s) without a frame.  While the camera sees it
+# the fixes come every frame; the heartbeats keep five frames a second besides, so that one
+# latency spike of the radio (up to 300 ms on the emulated nights) never reads as silence.
+HEARTBEAT_PERIOD_S = 0.2
 PERSON_PERIOD_S = 0.5
-TICK_SLACK_S = 0.25  # after a long stall, the next beat is at least this far off (no burst)
+TICK_SLACK_S = 0.1  # after a long stall, the next beat is at least this far off (no burst)
 ROBOT_SILENT_S = 2.0  # no ROBOT_POSE this long while a trip is under way: the link is lost
 PERSON_KNOWN = 0x01
 PERSON_IN_BED = 0x02

@@ -210,7 +210,7 @@ def supervisor_scenario():
                 why = sup.handle(make(t + late))
                 emit("supervisor", [name, kind, late, sup.state_name, why, sup.reason])
     # A drive: radio every 0.1 s, fixes every 0.2 s, then a radio cut, a stale camera, STOP.
-    sup = S.SafetySupervisor(radio_timeout_s=0.5, fix_max_age_s=1.0)
+    sup = S.SafetySupervisor(radio_timeout_s=0.4, fix_max_age_s=1.0)
     sup.handle(S.Connecting(0.0))
     sup.handle(S.Connected(0.5))
     sup.handle(S.Go(0.6))
