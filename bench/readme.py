@@ -62,7 +62,6 @@ SPEC: dict[str, str] = {
     "about 2.4 s at most": "PEER_QUIET_S (2 s) plus a handshake's retries (host/radio/session.py)",
     # protocol and links
     "200 ms": "the board link's last retransmission delay (25, 50, 100, 200 ms)",
-    "500 ms": "the robot's radio-silence rule, as the room loop's bench prints it",
     "100 ms": "the Pioneer's SIP period (P2OS)",
     "up to 2 s first": "the bootloader's wait",
     "the 2 s watchdog": "the Pioneer's watchdog",

@@ -49,7 +49,7 @@ def test_the_figure_check_fails_on_a_figure_nothing_reproduces():
         (p,) = readme.untagged(bad)
         assert repr(stated) in p and "README.md:" in p
     # the same figure tagged, held, or a design fact on SPEC is not flagged
-    ok = text[:at] + "A 12.3 ms<!--bench:protocol.board_fps-->, sent every 0.5 s.\n" + text[at:]
+    ok = text[:at] + "A 12.3 ms<!--bench:protocol.board_fps-->, sent every 0.2 s.\n" + text[at:]
     assert readme.untagged(ok) == []
     # ... and a design fact's value is one only in the words SPEC gives it with
     (p,) = readme.untagged(text[:at] + "It answered 0.5 s later.\n" + text[at:])
