@@ -37,12 +37,14 @@ EXE = str(Path(sys.executable).parent / "nightstand")
 
 
 # -- the state directory ---------------------------------------------------------------------------
-def write_state(home: Any, state_dir: Path) -> None:
-    """camera.json (+ reference-N.png) and bed.json, saved as the installation saves them."""
+def write_state(home: Any, state_dir: Path, calibrated_room: Any = None) -> None:
+    """camera.json (+ reference-N.png) and bed.json, saved as the installation saves them.
+    `calibrated_room`: the room as it was when the camera was calibrated, if the home's has
+    changed since (furniture moved for good); the home's own otherwise."""
     from sim_devices.camera.render import Renderer, Scene, default_floor_markers
 
     state_dir.mkdir(parents=True, exist_ok=True)
-    room = home.scenario.room
+    room = home.scenario.room if calibrated_room is None else calibrated_room
     markers = [FloorMarkerSpec(m.id, m.x, m.y, m.size) for m in default_floor_markers(room)]
     camera = Renderer(room, seed=home.scenario.seed)  # the camera the home streams from
     empty = [camera.render(Scene(t=0.0, robot=None, person=None)) for _ in range(4)]
@@ -52,7 +54,7 @@ def write_state(home: Any, state_dir: Path) -> None:
     install.save_bed(str(state_dir), calib, ins.known_kg)
 
 
-def make_config(home: Any, folder: Path, extra: str = "") -> Path:
+def make_config(home: Any, folder: Path, extra: str = "", calibrated_room: Any = None) -> Path:
     """`nightstand room init --devices` and the state files; returns room.toml."""
     from host.gateway.cli import room_main
 
@@ -61,7 +63,7 @@ def make_config(home: Any, folder: Path, extra: str = "") -> Path:
     devices.write_text(home.device_map_toml())
     assert room_main(["init", str(folder), "--devices", str(devices)]) == 0
     cfg = folder / "room.toml"
-    write_state(home, folder / "state")
+    write_state(home, folder / "state", calibrated_room)
     cfg.write_text(cfg.read_text() + extra)
     return cfg
 

@@ -139,6 +139,9 @@ def _read_room_sections(config, s):
     c.floor_depth_m = cam.getfloat("floor_depth_m", 4.0, above=0.5, maxval=50.0)
     c.cell_m = cam.getfloat("cell_m", 0.02, minval=0.005, maxval=0.2)
     c.fix_max_age_s = cam.getfloat("fix_max_age_s", 1.0, above=0.0, maxval=10.0)
+    # what has changed and then stood still this long is learnt into the background
+    # (host/vision/upkeep.py, whose default this is); at least a second, at most an hour
+    c.absorb_s = cam.getfloat("absorb_s", 30.0, minval=1.0, maxval=3600.0)
     s.camera = c
     bed = config.optional_section("bed")
     b = Settings()

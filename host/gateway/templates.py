@@ -51,6 +51,9 @@ floor_width_m = 5.0    # the floor the camera watches: x from 0 to this ...
 floor_depth_m = 4.0    # ... and y from 0 to this
 cell_m = 0.02          # the obstacle map's cell
 fix_max_age_s = 1.0    # a camera sighting older than this is no start for a plan
+# What has changed and then stood still this long (a chair moved for good) is learnt into the
+# background, kept in the state directory across restarts; `calibrate camera` forgets it.
+absorb_s = 30.0
 
 [bed]
 # The calibration (`nightstand room calibrate bed`) and the person's lying baseline

@@ -10,7 +10,9 @@ On one reactor (host/reactor.py) through the Service lifecycle (host/gateway/ser
   `radio-room.json`, the robot's radio learnt from the first frame signed with the key (or
   configured), paths through PathSender;
 - the camera (host/vision): CameraSource frames -> RoomPerception (the saved calibration and
-  empty-room reference frames) -> robot pose fixes and the obstacle map.
+  empty-room reference frames) -> robot pose fixes and the obstacle map.  The background it
+  learns (a chair moved for good) is kept in `background.json` each time a new one is swapped
+  in, and a restart starts from it when it belongs to the same calibration (host/room/learnt.py).
 Perception and planning run on the reactor's worker threads, one job of each kind at a time, so
 the loop keeps the heartbeats and the pose fixes on time while a plan is built.  RoomCore
 (host/room/app.py) decides what is sent and planned.  The first thing sent is a STOP; the last,
@@ -54,7 +56,7 @@ from host.radio.paths import PathDelivered, PathFailed, PathSender, next_path_id
 from host.radio.serial_io import RadioSerial
 from host.radio.state_file import StateFile
 from host.reactor import NOW
-from host.room import extras, install
+from host.room import extras, install, learnt
 from host.room.app import (
     TRIP_SLOT,
     BedClock,
@@ -77,6 +79,7 @@ from host.vision.floorgrid import GridSpec
 from host.vision.perception import RoomPerception
 from host.vision.robot import RobotPose
 from host.vision.source import CameraSource
+from host.vision.upkeep import UpkeepConfig
 from protocol.wire import messages as M
 from protocol.wire import xbee as X
 
@@ -179,9 +182,15 @@ class RoomGateway:
         grid = GridSpec(s.camera.floor_width_m, s.camera.floor_depth_m, s.camera.cell_m)
         # A robot whose marker is lost stays out of the map as long as the core plans from its
         # last fix.
-        self.perception = RoomPerception(cam.calibration, grid, cam.reference, cam.markers,
+        reference = cam.reference
+        self.perception = RoomPerception(cam.calibration, grid, reference, cam.markers,
                                          keep_out=[_bed_corners(self.bed_shape)],
+                                         upkeep=UpkeepConfig(absorb_s=s.camera.absorb_s),
                                          hold_s=s.camera.fix_max_age_s)  # fmt: skip
+        self.background_id = learnt.identity(reference.small, cam.calibration.to_dict(),
+                                             [m.__dict__ for m in cam.markers])  # fmt: skip
+        self.background_learnt: str | None = None  # when the background in use was learnt
+        self._restore_background(reference.small.shape)
         self.planner = make_planner(s)
         self.bed_cal = bed_cal
         self.tracker = BedTracker(model, s.bed.sample_rate_hz, baseline)
@@ -226,6 +235,29 @@ class RoomGateway:
         self.reactor.add_timer(self._tick, NOW, name="room tick")
         self.reactor.on_safe_stop("stop the base", self._stop_base)
         self.reactor.on_shutdown("close radio and camera", self._close)
+
+    def _restore_background(self, shape: tuple[int, ...]) -> None:
+        """Start from the background learnt before the restart, if it is this installation's;
+        else (none, another calibration's, damaged) from the recorded empty room, saying why."""
+        if self.perception.upkeep is None:
+            return  # nothing is learnt without a camera model (load_camera insists on one)
+        try:
+            got = learnt.load(self.state, self.background_id, shape)
+            if got is None:
+                logs.event(self.log, "background_recorded",
+                           reason="nothing learnt yet: the empty room as calibrated")  # fmt: skip
+                return
+            self.perception.restore(got.small)
+        except Exception as e:  # a refused file, or a picture the static map cannot come from
+            why = e.reason if isinstance(e, StateError) else f"its static map failed: {e!r}"
+            logs.event(self.log, "background_refused", level=logging.WARNING, reason=why,
+                       file=str(self.state.file(learnt.BACKGROUND_FILE)),
+                       using="the recorded empty-room reference")  # fmt: skip
+            return
+        self.background_learnt = got.learnt_at
+        logs.event(self.log, "background_restored", learnt=got.learnt_at,
+                   absorbed_m2=got.absorbed_m2,
+                   reason="the background learnt before the restart")  # fmt: skip
 
     def _peer_address(self, peer: str) -> bytes:
         if peer != "auto":
@@ -332,10 +364,23 @@ class RoomGateway:
         t0 = time.perf_counter()
         p = self.perception.process(image, t)
         self.perceive_max_s = max(self.perceive_max_s, time.perf_counter() - t0)
-        return p
+        doc = None
+        if p.learnt is not None:  # rare: encoded here, off the loop
+            up = self.perception.upkeep
+            doc = learnt.document(p.learnt, self.background_id,
+                                  0.0 if up is None else up.absorbed_m2)  # fmt: skip
+        return p, doc
 
-    def _perceived(self, p: Any) -> None:
+    def _perceived(self, result: tuple[Any, dict | None]) -> None:
+        p, doc = result
         self._perceiving = False
+        if doc is not None:
+            self.svc.write_later(learnt.BACKGROUND_FILE, doc)
+            self.background_learnt = doc["learnt"]
+            logs.event(self.log, "background_learnt", absorbed_m2=doc["absorbed_m2"],
+                       file=learnt.BACKGROUND_FILE,
+                       reason="what changed for good is in the static map: kept")  # fmt: skip
+
         self.fix_latency_max_s = max(self.fix_latency_max_s, self.clock() - p.t)
         self.frames += 1
         robot = None
@@ -458,6 +503,8 @@ class RoomGateway:
         radio["peer"] = self.ep.dest64.hex() if self.peer_learnt else "not heard yet"
         st.section("radio", radio)
         sections["radio"] = radio
+        st.section("background", {"learnt": self.background_learnt or
+                                  "never: the empty room as calibrated"})  # fmt: skip
         rx = self.reactor.stats
 
         def ms(s: float) -> float:

@@ -4,6 +4,8 @@
   camera; the floor markers surveyed into `[camera] markers` give the floor homography and the
   camera; saved as `camera.json` (the calibration as host/vision/calibration.py lays it out)
   beside the frames themselves, `reference-N.png` (the empty room the perception subtracts).
+  A background the room gateway learnt since the last calibration (`background.json`,
+  host/room/learnt.py) belongs to that one: it is deleted.
 - `calibrate_bed_tare` / `calibrate_bed_weight`: the bed board's LOAD_SAMPLE frames with the bed
   empty (the tare, kept in `bed-tare.json`), then with a known weight on its middle (the gains):
   `bed.json`, a host/pose/calibration.py Calibration.
@@ -36,6 +38,7 @@ from host.boards.session import READY, REFUSED, NoHello, StateChanged, Telemetry
 from host.pose import features as F
 from host.pose.calibration import CELLS, Calibration, CalibrationError
 from host.pose.model import ModelError, PoseModel
+from host.room import learnt
 from host.statedir import StateDir, StateError, atomic_write
 from host.vision import calibration as VC
 from host.vision.background import Reference
@@ -137,6 +140,10 @@ def save_camera(
         raise InstallError("the markers fixed the floor but not the camera: lay them wider "
                            "apart (towards the room's corners) and calibrate again")  # fmt: skip
     sd = StateDir(state_dir)
+    # What the gateway learnt was learnt over the old reference: forget it first (a crash
+    # before the new camera.json is on disk leaves the old calibration and no learnt picture).
+    if learnt.drop(sd):
+        say(f"dropped the background learnt since the last calibration ({learnt.BACKGROUND_FILE})")
     names = []
     for i, image in enumerate(frames):
         ok, png = cv2.imencode(".png", image)

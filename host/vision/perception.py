@@ -86,6 +86,9 @@ class Perception:
     # The marker was lost this frame, and the robot where it was last seen is what was taken out
     # of the obstacles (it still stands there: the difference fills its outline; see HOLD_S).
     robot_held: bool = False
+    # The maintained background swapped in this frame, with the static map built from it (half
+    # resolution, the reference's light): for the caller to keep across a restart (`restore`).
+    learnt: np.ndarray | None = None
 
 
 class RoomPerception:
@@ -137,14 +140,15 @@ class RoomPerception:
     def _build_static(self, small: np.ndarray) -> np.ndarray:
         return static_blocked_half(small, self.calib, self.grid, self.markers)
 
-    def set_reference(self, reference: Reference) -> None:
-        """A new recorded reference: the static map is rebuilt now, and upkeep starts over."""
+    def set_reference(self, reference: Reference, static: np.ndarray | None = None) -> None:
+        """A new recorded reference: the static map is rebuilt now (unless it is given, built
+        from this very picture), and upkeep starts over."""
         self.rebuild.cancel()  # a rebuild of the old picture, running or waiting, is dropped
         self._robot_seen = False
         self._last_pose = None
         self.guard.reset()
         self.reference = reference
-        self.static = self._build_static(reference.small)
+        self.static = self._build_static(reference.small) if static is None else static
         if not self.calib.has_camera:
             self.upkeep = None  # the robot could not be kept out: it would be learnt
             return
@@ -156,6 +160,19 @@ class RoomPerception:
         else:
             self.upkeep.reset(reference)
 
+    def restore(self, small: np.ndarray) -> None:
+        """Start from a maintained background learnt before a restart (what a `Perception.learnt`
+        held): the static map is built from it now, and upkeep goes on from it.  The caller
+        checks it belongs to this calibration and recorded reference; a picture of another shape
+        is refused (ValueError), and so is one the static map cannot be built from (whatever the
+        build raises): either way the recorded reference is left in place."""
+        want = self.reference.small.shape
+        if small.shape != want or small.dtype != np.uint8:
+            raise ValueError(f"learnt background {small.dtype} {small.shape}, not uint8 {want}")
+        reference = Reference.from_half(np.ascontiguousarray(small))
+        static = self._build_static(reference.small)  # first: a failure changes nothing
+        self.set_reference(reference, static)
+
     def wait_rebuild(self, timeout: float = 10.0) -> bool:
         """Block until a running static map rebuild is done; the next frame installs it."""
         return self.rebuild.wait(timeout)
@@ -163,8 +180,10 @@ class RoomPerception:
     def process(self, image: np.ndarray, t: float = 0.0) -> Perception:
         failed = self.rebuild.failed_total
         rebuilt = self.rebuild.poll(t)  # never raises: a failure keeps the old pair
+        learnt = None
         if rebuilt is not None:  # the maintained reference and its map, swapped in together
             self.reference, self.static = rebuilt.reference, rebuilt.static
+            learnt = rebuilt.reference.small
         elif self.rebuild.failed_total != failed and self.upkeep is not None:
             self.upkeep.owe()  # hand the maintained picture on again once the back-off is over
         small = cv2.pyrDown(image)
@@ -196,7 +215,7 @@ class RoomPerception:
         err = self.rebuild.last_error
         return Perception(t, robot, self.static | dynamic, self.static, dynamic, largest(people),
                           gain, night, learning, None if err is None else str(err),
-                          held is not None)  # fmt: skip
+                          held is not None, learnt)  # fmt: skip
 
     def _zone(self, x: float, y: float, th: float, night: bool) -> np.ndarray:
         """What is taken out of the obstacles for the robot at (x, y, th): its boxes as the
