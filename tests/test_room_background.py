@@ -15,11 +15,12 @@ restart gave before the background was kept).
 from __future__ import annotations
 
 import base64
-import hashlib
 import dataclasses
 import functools
+import hashlib
 import json
 import math
+import tempfile
 import time
 from pathlib import Path
 
@@ -28,10 +29,14 @@ import pytest
 from test_vision_support import _calibration, empty_frames, grid, markers, perception
 
 from bench.room_rig import Gateway, RobotRadio, make_config
+from host.config import ConfigError, loads
+from host.gateway.settings import read_room
+from host.gateway.templates import ROOM_TOML
 from host.room import install, learnt
-from host.room.replay import read
+from host.room.replay import ReplayError, read
 from host.statedir import StateDir
 from host.vision.perception import RoomPerception
+from host.vision.upkeep import UpkeepConfig
 from sim_devices.world.geometry import Rect
 from sim_devices.world.room import default_room
 
@@ -97,6 +102,11 @@ def test_another_calibration_or_a_damaged_file_is_refused_with_its_reason(tmp_pa
     other = learnt.identity(small, _calib(), [moved, *[m.__dict__ for m in markers()[1:]]])
     assert other != ident
     assert "another camera calibration" in refused(good, ident=other)
+    recal = json.loads(json.dumps(_calib()))
+    recal["H"][0][0] *= 1.001  # a camera nudged and calibrated again, the same markers
+    recalibrated = learnt.identity(small, recal, [m.__dict__ for m in markers()])
+    assert recalibrated != ident
+    assert "another camera calibration" in refused(good, ident=recalibrated)
     brighter = learnt.identity(np.clip(small.astype(int) + 1, 0, 255).astype(np.uint8),
                                _calib(), [m.__dict__ for m in markers()])  # fmt: skip
     assert brighter != ident
@@ -138,6 +148,15 @@ def test_calibrating_the_camera_again_drops_the_learnt_background(tmp_path: Path
     assert any("dropped the background learnt" in line for line in said)
 
 
+def test_absorb_s_is_a_checked_room_option_defaulting_to_the_upkeep_s() -> None:
+    base = loads(ROOM_TOML, "room.toml", tempfile.gettempdir())
+    assert read_room(base).camera.absorb_s == UpkeepConfig().absorb_s
+    for bad in ("0.5", "7200.0", '"soon"'):
+        text = ROOM_TOML.replace("absorb_s = 30.0", f"absorb_s = {bad}")
+        with pytest.raises(ConfigError, match=r"camera\.absorb_s"):
+            read_room(loads(text, "room.toml", tempfile.gettempdir()))
+
+
 # -- the gateway process ---------------------------------------------------------------------------
 def _scenario(tmp: Path) -> Path:
     """QUIET in the default room with its chair moved for good."""
@@ -151,7 +170,8 @@ def _scenario(tmp: Path) -> Path:
                   f"x = {cx}", f"y = {cy}", f"w = {r.w}", f"h = {r.h}",
                   f"theta_deg = {math.degrees(r.theta)}", f"height_m = {f.height_m}"]  # fmt: skip
     for key, p in (("base", room.base), ("bedside", room.bedside)):
-        lines += [f"[room.{key}]", f"x = {p[0]}", f"y = {p[1]}", f"theta_deg = {math.degrees(p[2])}"]
+        deg = math.degrees(p.theta)
+        lines += [f"[room.{key}]", f"x = {p.x}", f"y = {p.y}", f"theta_deg = {deg}"]
     path = tmp / "moved.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -163,15 +183,31 @@ def _cells(rect: Rect, shrink: float = 0.08) -> tuple[np.ndarray, np.ndarray]:
     return np.nonzero(np.vectorize(inner.contains)(gx, gy))
 
 
-def _first_map(rec: Path) -> np.ndarray:
-    """The first obstacle map a recording holds (as the planner got it)."""
-    r = read(str(rec))
+def _first_map(rec: Path) -> np.ndarray | None:
+    """The first obstacle map a recording holds (as the planner got it), None if none yet."""
+    try:
+        r = read(str(rec))
+    except ReplayError:  # not written far enough yet
+        return None
     for topic, _seq, _t, data in r.messages:
         if topic == "/map":
             doc = json.loads(data)
             cells = np.frombuffer(base64.b64decode(doc["data"]), np.uint8)
             return cells.reshape(-1, doc["column_count"]) > 0
-    raise AssertionError(f"no /map in {rec}")
+    return None
+
+
+class _Every:
+    """A condition tried at most every `s` seconds (reading a recording is not free)."""
+
+    def __init__(self, cond, s: float = 0.5) -> None:
+        self.cond, self.s, self.at = cond, s, 0.0
+
+    def __call__(self) -> bool:
+        if time.monotonic() - self.at < self.s:
+            return False
+        self.at = time.monotonic()
+        return bool(self.cond())
 
 
 def _run_until(robot: RobotRadio, gw: Gateway, cond, timeout: float, what: str) -> None:
@@ -216,17 +252,17 @@ def test_a_restart_starts_from_the_learnt_background_not_the_ghost(tmp_path: Pat
             # -- restarted: from the learnt background
             gw = start("second.mcap")
             _run_until(robot, gw, lambda: gw.events("background_restored"), 20, "the restore")
-            _run_until(robot, gw, lambda: (tmp_path / "second.mcap").exists()
-                       and any(t == "/map" for t, *_ in read(str(tmp_path / "second.mcap"))
-                               .messages), 20, "a map after the restart")  # fmt: skip
+            _run_until(robot, gw, _Every(lambda: _first_map(tmp_path / "second.mcap") is not None),
+                       20, "a map after the restart")  # fmt: skip
             gw.stop()
+            status = json.loads(state.file("status.json").read_text())
+            assert status["sections"]["background"]["learnt"] == doc["learnt"]
             # -- restarted with the file damaged: refused with its reason, the ghost is back
             saved.write_bytes(saved.read_bytes()[:1000])
             gw = start("third.mcap")
             _run_until(robot, gw, lambda: gw.events("background_refused"), 20, "the refusal")
-            _run_until(robot, gw, lambda: (tmp_path / "third.mcap").exists()
-                       and any(t == "/map" for t, *_ in read(str(tmp_path / "third.mcap"))
-                               .messages), 20, "a map after the refused restore")  # fmt: skip
+            _run_until(robot, gw, _Every(lambda: _first_map(tmp_path / "third.mcap") is not None),
+                       20, "a map after the refused restore")  # fmt: skip
             gw.stop()
         finally:
             for g in runs:
@@ -245,7 +281,7 @@ def test_a_restart_starts_from_the_learnt_background_not_the_ghost(tmp_path: Pat
     took = time.monotonic() - t0
     print(f"\nblocked share of the chair's old place in the first map: first start {ghost[0]:.2f}, "
           f"restart from the learnt background {ghost[1]:.2f}, restart refused {ghost[2]:.2f}; "
-          f"its new place {chair[0]:.2f} / {chair[1]:.2f} / {chair[2]:.2f}; {took:.0f} s")
+          f"its new place {chair[0]:.2f} / {chair[1]:.2f} / {chair[2]:.2f}; {took:.0f} s")  # fmt: skip
     # without the learnt background (the first start, and a restart that refuses it) the old
     # place is a ghost; with it, it is floor, and the chair stands at its new place in both
     assert ghost[0] > 0.9 and ghost[2] > 0.9, ghost

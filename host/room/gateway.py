@@ -190,6 +190,7 @@ class RoomGateway:
         self.background_id = learnt.identity(reference.small, cam.calibration.to_dict(),
                                              [m.__dict__ for m in cam.markers])  # fmt: skip
         self.background_learnt: str | None = None  # when the background in use was learnt
+        self._absorbed_before_m2 = 0.0  # what the restored background had learnt, over all runs
         self._restore_background(reference.small.shape)
         self.planner = make_planner(s)
         self.bed_cal = bed_cal
@@ -255,6 +256,7 @@ class RoomGateway:
                        using="the recorded empty-room reference")  # fmt: skip
             return
         self.background_learnt = got.learnt_at
+        self._absorbed_before_m2 = got.absorbed_m2
         logs.event(self.log, "background_restored", learnt=got.learnt_at,
                    absorbed_m2=got.absorbed_m2,
                    reason="the background learnt before the restart")  # fmt: skip
@@ -367,8 +369,8 @@ class RoomGateway:
         doc = None
         if p.learnt is not None:  # rare: encoded here, off the loop
             up = self.perception.upkeep
-            doc = learnt.document(p.learnt, self.background_id,
-                                  0.0 if up is None else up.absorbed_m2)  # fmt: skip
+            absorbed = self._absorbed_before_m2 + (0.0 if up is None else up.absorbed_m2)
+            doc = learnt.document(p.learnt, self.background_id, absorbed)
         return p, doc
 
     def _perceived(self, result: tuple[Any, dict | None]) -> None:

@@ -50,7 +50,9 @@ class BackgroundRefused(StateError):
 class Learnt:
     small: np.ndarray  # half resolution BGR, the reference's light
     learnt_at: str  # UTC, ISO 8601: when it was learnt
-    absorbed_m2: float  # floor learnt since the recorded reference, by the upkeep that made it
+    # floor learnt since the recorded reference, over every run since the calibration (a place
+    # learnt twice, a chair moved and moved back, counts twice)
+    absorbed_m2: float
 
 
 def identity(reference_small: np.ndarray, calibration: dict[str, Any],

@@ -20,7 +20,9 @@ is built from the recorded reference, then rebuilt from the maintained one when 
 enough, rate-limited and in a worker thread (`rebuild.py`); the frame is compared with the
 reference that map was built from until the new pair is swapped in, so the blocked grid never
 loses what was absorbed in between.  Without a camera model the robot cannot be kept out, so
-the reference is then not maintained.
+the reference is then not maintained.  Each maintained reference swapped in is handed to the
+caller (`Perception.learnt`) to keep across a restart, and `restore` starts from one: the files
+are the caller's (the room gateway's host/room/learnt.py), this takes and gives arrays.
 
 Nothing is learnt while the robot is unaccounted for: no pose this frame, no hold on its last
 outline, and no pose at all since the start or the last `set_reference` (its marker covered from
