@@ -279,9 +279,10 @@ def test_a_restart_starts_from_the_learnt_background_not_the_ghost(tmp_path: Pat
     ghost = [float(m[old_cells].mean()) for m in (first, second, third)]
     chair = [float(m[new_cells].mean()) for m in (first, second, third)]
     took = time.monotonic() - t0
-    print(f"\nblocked share of the chair's old place in the first map: first start {ghost[0]:.2f}, "
-          f"restart from the learnt background {ghost[1]:.2f}, restart refused {ghost[2]:.2f}; "
-          f"its new place {chair[0]:.2f} / {chair[1]:.2f} / {chair[2]:.2f}; {took:.0f} s")  # fmt: skip
+    print(f"\nblocked share of the chair's old place in the first map: first start "
+          f"{ghost[0]:.2f}, restart from the learnt background {ghost[1]:.2f}, restart refused "
+          f"{ghost[2]:.2f}; its new place {chair[0]:.2f} / {chair[1]:.2f} / {chair[2]:.2f}; "
+          f"{took:.0f} s")  # fmt: skip
     # without the learnt background (the first start, and a restart that refuses it) the old
     # place is a ghost; with it, it is floor, and the chair stands at its new place in both
     assert ghost[0] > 0.9 and ghost[2] > 0.9, ghost
