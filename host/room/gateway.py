@@ -29,6 +29,7 @@ import threading
 import time
 from typing import Any
 
+import cv2
 import numpy as np
 
 from host import logs
@@ -366,17 +367,22 @@ class RoomGateway:
         t0 = time.perf_counter()
         p = self.perception.process(image, t)
         self.perceive_max_s = max(self.perceive_max_s, time.perf_counter() - t0)
-        doc = None
+        doc: dict | str | None = None
         if p.learnt is not None:  # rare: encoded here, off the loop
             up = self.perception.upkeep
             absorbed = self._absorbed_before_m2 + (0.0 if up is None else up.absorbed_m2)
-            doc = learnt.document(p.learnt, self.background_id, absorbed)
+            try:
+                doc = learnt.document(p.learnt, self.background_id, absorbed)
+            except (ValueError, cv2.error) as e:  # never the frame's fix lost for it
+                doc = repr(e)
         return p, doc
 
-    def _perceived(self, result: tuple[Any, dict | None]) -> None:
+    def _perceived(self, result: tuple[Any, dict | str | None]) -> None:
         p, doc = result
         self._perceiving = False
-        if doc is not None:
+        if isinstance(doc, str):
+            logs.event(self.log, "background_not_kept", level=logging.WARNING, reason=doc)
+        elif doc is not None:
             self.svc.write_later(learnt.BACKGROUND_FILE, doc)
             self.background_learnt = doc["learnt"]
             logs.event(self.log, "background_learnt", absorbed_m2=doc["absorbed_m2"],
