@@ -64,6 +64,10 @@ SPEED_WINDOW_S = 1.0  # speeds from the true track over this long (the truth is 
 ROBOT_RADIUS_M = 0.35  # the P3-AT with its bumpers (for the installer's choice of points)
 ARRIVED_M = 0.15  # a trip's end within this of its goal counts as arrived (the truth)
 MPY_HEAP = "280K"  # what the MicroPython robot gateway needs on the 64-bit unix port (README)
+RECORDING = "room.mcap"  # the room gateway's `--record` file, in the demo's folder
+# room.png: the room gateway's roadmap at the dispatch (light green), and the one it replanned
+# on during a trip if that is another (light violet), BGR
+ROADMAP_COLOURS = ((120, 200, 110), (230, 160, 210))
 LOG_EVENTS = ("mission", "bed", "plan", "replan", "path", "safety_stop", "nightstand", "arrived",
               "state", "error")  # fmt: skip
 
@@ -514,9 +518,75 @@ def _json_safe(v: Any) -> Any:
     return v
 
 
-def draw(night: Night, path: Path, scale: int = 120) -> None:
-    """The room from above: walls, furniture, obstacles, base and bedside, every planned path the
-    room's log carries points for, and the robot's true track."""
+def recorded_roadmaps(recording: Path) -> tuple[list[tuple[float, dict, Any]], float | None, str]:
+    """The roadmaps the room gateway planned on, as its recording has them: ([(wall-clock s, the
+    /plan it came with, (N, 2, 2) segments in floor metres)], when the path sent on the dispatch
+    was planned (the first /plan found at or after the mission's first TO_BEDSIDE), how the file
+    ended ("" if whole).  The recorder puts the roadmap into /scene, as a line list in the floor
+    frame, right after the /plan of each new path (host/room/views.py).  Raises ReplayError (not
+    a room recording) or OSError."""
+    import numpy as np
+
+    from host.room.replay import read
+
+    rec = read(str(recording))
+    roadmaps, dispatch, sent, plan = [], None, None, {}
+    for topic, ns, msg in rec.decoded("/scene", "/mission", "/plan"):
+        t = ns / 1e9
+        if topic == "/mission" and msg.get("state") == "TO_BEDSIDE" and dispatch is None:
+            dispatch = t
+        elif topic == "/plan":
+            plan = msg
+            if dispatch is not None and sent is None and msg.get("found"):
+                sent = t
+        elif topic == "/scene":
+            for e in msg.get("entities", []):
+                if e.get("id") != "roadmap" or e.get("frame_id") != "room":
+                    continue
+                for line in e.get("lines", []):
+                    if line.get("type") == 2:  # LINE_LIST: each two points a segment
+                        pts = np.array([(q["x"], q["y"]) for q in line["points"]], float)
+                        roadmaps.append((t, plan, pts[: len(pts) // 2 * 2].reshape(-1, 2, 2)))
+    return roadmaps, sent if sent is not None else dispatch, rec.problem
+
+
+def _roadmaps_to_draw(night: Night, recording: Path) -> tuple[list[tuple[str, float, Any]], dict]:
+    """[(which, scenario t, segments)]: the roadmap the dispatched path was planned on, and the
+    one the last replan on the way was (a path that replaced the one being driven: the chair
+    run's, round the chair), if another; and what the summary says of them.  A recording that is
+    missing or unreadable is said, never fatal: the mission does not depend on it."""
+    import numpy as np
+
+    said: dict[str, Any] = {"from": recording.name, "segments": 0}
+    try:
+        roadmaps, dispatch, problem = recorded_roadmaps(recording)
+    except Exception as e:  # noqa: BLE001 (ReplayError, OSError, a damaged message)
+        said["error"] = f"{type(e).__name__}: {e}"
+        return [], said
+    if problem:
+        said["recording"] = problem
+    if not roadmaps:
+        said["error"] = "no roadmap in the recording"
+        return [], said
+    before = [r for r in roadmaps if dispatch is not None and r[0] <= dispatch]
+    first = before[-1] if before else roadmaps[0]
+    drawn = [("dispatch" if dispatch is not None else "first", first[0] - night.wall0, first[2])]
+    said.update(when=drawn[0][0], t=round(drawn[0][1], 2), segments=len(first[2]),
+                recorded=len(roadmaps))  # fmt: skip
+    replans = [r for r in roadmaps if r[0] > first[0] and r[1].get("kind") == "update"]
+    if replans and not np.array_equal(replans[-1][2], first[2]):
+        t, plan, segs = replans[-1]
+        drawn.append(("replan", t - night.wall0, segs))
+        said["replan"] = {"t": round(t - night.wall0, 2), "segments": len(segs),
+                          "reason": plan.get("reason")}  # fmt: skip
+    return drawn, said
+
+
+def draw(night: Night, path: Path, recording: Path | None = None, scale: int = 120) -> dict:
+    """The room from above: walls, furniture, obstacles, base and bedside, the room gateway's
+    roadmap (from its recording: at the dispatch, and the last if it changed), every planned path
+    the room's log carries points for, and the robot's true track.  Returns what it drew of the
+    roadmap (for the summary)."""
     import cv2
     import numpy as np
 
@@ -541,6 +611,12 @@ def draw(night: Night, path: Path, scale: int = 120) -> None:
         when = f" (in at {seen[name]['t']:.0f} s)" if name in seen else ""
         cv2.putText(img, name + when, (x0, y0 - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
                     (80, 80, 220), 1)  # fmt: skip
+    roadmaps, said = ([], {"segments": 0, "error": "no recording"}) if recording is None else (
+        _roadmaps_to_draw(night, recording))  # fmt: skip
+    # the replan's under the dispatch's, wider: where the two are the same both show
+    for i in reversed(range(len(roadmaps))):
+        for (xa, ya), (xb, yb) in roadmaps[i][2]:
+            cv2.line(img, px(xa, ya), px(xb, yb), ROADMAP_COLOURS[i], 1 + 2 * i)
     for rec in night.plans:
         goal = rec.get("goal")
         if isinstance(goal, list) and len(goal) == 2:
@@ -563,8 +639,18 @@ def draw(night: Night, path: Path, scale: int = 120) -> None:
     cv2.putText(img, "black: the robot's true track; circles: base (green), bedside (blue); "
                 "crosses: the planned goals; orange/magenta: plans/replans where logged",
                 (8, h - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)  # fmt: skip
+    if roadmaps:
+        names = {"dispatch": "at the dispatch", "first": "(its first)", "replan": "replanned on"}
+        for i, (which, t, segs) in enumerate(roadmaps):
+            cv2.putText(img, f"the room gateway's roadmap {names[which]} (t = {t:.1f} s, "
+                        f"{len(segs)} segments; from {said['from']})", (8, h - 24 - 16 * i),
+                        cv2.FONT_HERSHEY_SIMPLEX, 0.4, ROADMAP_COLOURS[i], 1)  # fmt: skip
+    else:
+        cv2.putText(img, f"no roadmap drawn: {said.get('error')}", (8, h - 24),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 200), 1)  # fmt: skip
     if not cv2.imwrite(str(path), img):
         raise DemoError(f"could not write {path}")
+    return said
 
 
 # -- the whole demo -------------------------------------------------------------------------------
@@ -703,7 +789,10 @@ def main(argv: list[str] | None = None) -> int:
             say("installed: " + ", ".join(sorted(p.name for p in (room_dir / "state").iterdir())))
             raise StopIteration
         say("== the gateways")
-        children.start("nightstand room run", [nightstand, "room", "run", *cfg], out / "room.log")
+        # the night recorded as a user records it (room.mcap: Foxglove, `room replay`): what
+        # room.png draws of the gateway's own planning (its roadmap) is read back from it
+        children.start("nightstand room run", [nightstand, "room", "run", *cfg, "--record",
+                       str(out / RECORDING)], out / "room.log")  # fmt: skip
         if a.robot == "micropython":
             from host.robot import mpy_build
 
@@ -761,8 +850,8 @@ def main(argv: list[str] | None = None) -> int:
         children.end()
     if night is not None and night.truth:
         summary = summarise(night)
+        summary["roadmap"] = draw(night, out / "room.png", out / RECORDING)
         (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=1) + "\n")
-        draw(night, out / "room.png")
         say("== summary (out/demo/summary.json)")
         for k, v in summary.items():
             if k != "events":

@@ -106,18 +106,21 @@ def encode_jpeg(image: np.ndarray, scale: float, quality: int) -> bytes | None:
 
 
 def roadmap_segments(keeper: Any) -> np.ndarray | None:
-    """The planner's roadmap as (N, 2, 2) segments in metres, or None before the first plan.
-    Called on the loop between plan jobs (the keeper is the worker's only while a job runs)."""
+    """The roadmap the planner searches, as (N, 2, 2) segments in metres, or None before the
+    first plan: its query index's live edges (host/planning/index.py), each as the polyline the
+    searches measure it by: the Voronoi edges, the bridges between pieces, and what patches for
+    small map changes (an obstacle pushed in) cut and added since the last build.  Called on the
+    loop between plan jobs (the keeper is the worker's only while a job runs)."""
     planner = getattr(keeper, "planner", None)
     if planner is None:
         return None
-    rm, frame = planner.roadmap, keeper.frame
+    ix, frame = planner.grid.index, keeper.frame  # RoomPlanner -> its GridPlanner's index
     segs = []
-    for k in range(len(rm.edge_u)):
-        chain = rm.chain[rm.chain_start[k] : rm.chain_start[k + 1]][::3]  # every 3rd cell
-        cells = np.r_[rm.edge_u_cell[k], chain, rm.edge_v_cell[k]]
-        pts = frame.to_world(rm.xy(cells))  # cell centres, in cell units -> metres
-        segs.append(np.stack([pts[:-1], pts[1:]], axis=1))
+    for k in np.flatnonzero(ix.active[: ix.n_edges]).tolist():
+        pts = ix.poly[k]  # cell units
+        if len(pts) > 1:
+            pts = frame.to_world(pts)
+            segs.append(np.stack([pts[:-1], pts[1:]], axis=1))
     return np.concatenate(segs) if segs else np.zeros((0, 2, 2))
 
 
