@@ -150,9 +150,55 @@ def _run_demo(tmp_path: Path, *args: str) -> tuple[dict, str]:
             proc.kill()
     summary = json.loads((out / "summary.json").read_text())
     assert others_using(out) == []
-    for name in ("room.log", "robot.log", "room.png"):
+    for name in ("room.log", "robot.log", "room.png", "room.mcap"):
         assert (out / name).stat().st_size > 1000, name
+    _holds_the_roadmap(out, summary)
     return summary, text
+
+
+LEGEND_PX = 56  # room.png's legend: its bottom rows, written in the roadmaps' colours too
+
+
+def _roadmap_pixels(png: Path) -> list[int]:
+    """room.png's pixels of each roadmap's colour, above the legend."""
+    import cv2
+    import numpy as np
+
+    from demo.run import ROADMAP_COLOURS
+
+    img = cv2.imread(str(png))
+    assert img is not None, png
+    img = img[: img.shape[0] - LEGEND_PX]
+    return [int((img == np.array(c, np.uint8)).all(axis=-1).sum()) for c in ROADMAP_COLOURS]
+
+
+def _holds_the_roadmap(out: Path, summary: dict) -> None:
+    """The room gateway's own recording (`--record`), whole, and room.png's roadmap read from it:
+    the one the dispatched path was planned on, in its colour."""
+    from host.room.replay import read
+
+    rec = read(str(out / "room.mcap"))
+    assert rec.complete and not rec.problem, rec.problem  # ended by SIGTERM: closed, indexed
+    assert rec.decoded("/scene", "/map"), "no scene or map in the recording"
+    rm = summary["roadmap"]
+    assert rm["from"] == "room.mcap" and "error" not in rm, rm
+    assert rm["when"] == "dispatch" and rm["segments"] > 0, rm
+    assert _roadmap_pixels(out / "room.png")[0] > 100, rm
+
+
+def test_a_missing_or_damaged_recording_is_said_not_fatal(tmp_path: Path) -> None:
+    """room.png is drawn all the same, without a roadmap, and the summary says why."""
+    from demo import run
+    from sim_devices.world import scenario as scenarios
+
+    night = run.Night(None, scenarios.load("chair"), [], print)
+    night.truth = {"obstacles": {}}
+    (tmp_path / "bad.mcap").write_bytes(b"not an MCAP file" * 100)
+    for name, why in (("none.mcap", "cannot read it"), ("bad.mcap", "not an MCAP recording")):
+        png = tmp_path / f"{name}.png"
+        said = run.draw(night, png, tmp_path / name)
+        assert said["segments"] == 0 and why in said["error"], said
+        assert png.stat().st_size > 1000 and _roadmap_pixels(png) == [0, 0]
 
 
 # How far from its goal the robot stops (truth), at the bedside and back home: the README's
@@ -251,3 +297,8 @@ def test_demo_with_a_chair_pushed_into_the_way_replans(tmp_path: Path, held) -> 
     replans = [e for e in summary["events"] if e["event"] == "replan"]
     # the room's log and the emulator's truth are two processes' clocks, aligned to some 10 ms
     assert pushed and replans and replans[0]["t"] > pushed[0]["t"] - 0.1, (pushed, replans)
+    # The roadmap the room gateway replanned on has the chair in it (a patch of the one the trip
+    # set off on): drawn as well, from the recording.
+    rm = summary["roadmap"]
+    assert rm["replan"]["segments"] > 0 and rm["replan"]["t"] > pushed[0]["t"] - 0.1, rm
+    assert _roadmap_pixels(tmp_path / "out" / "room.png")[1] > 100, rm
