@@ -15,7 +15,8 @@ would install them, then the night.
 4. `nightstand room run` and `nightstand robot run`, each a process of its own; POST /start;
 5. progress as it goes (the mission's state and why from the room gateway's JSON log, the
    robot's true position, what is awaited), the truth polled for the summary and the track;
-6. out/demo/summary.json, both gateways' logs, out/demo/room.png; every child ended on exit,
+6. out/demo/summary.json, both gateways' logs, the room gateway's recording (room.mcap) and
+   out/demo/room.png (its roadmap read back from that recording); every child ended on exit,
    Ctrl-C and SIGTERM included.
 
 This is the demo's harness, not the product: it may read the emulated home's truth and play the
@@ -616,7 +617,7 @@ def draw(night: Night, path: Path, recording: Path | None = None, scale: int = 1
     # the replan's under the dispatch's, wider: where the two are the same both show
     for i in reversed(range(len(roadmaps))):
         for (xa, ya), (xb, yb) in roadmaps[i][2]:
-            cv2.line(img, px(xa, ya), px(xb, yb), ROADMAP_COLOURS[i], 1 + 2 * i)
+            cv2.line(img, px(xa, ya), px(xb, yb), ROADMAP_COLOURS[i], 2 + 3 * i)
     for rec in night.plans:
         goal = rec.get("goal")
         if isinstance(goal, list) and len(goal) == 2:

@@ -152,7 +152,8 @@ def _run_demo(tmp_path: Path, *args: str) -> tuple[dict, str]:
     assert others_using(out) == []
     for name in ("room.log", "robot.log", "room.png", "room.mcap"):
         assert (out / name).stat().st_size > 1000, name
-    _holds_the_roadmap(out, summary)
+    scenario = args[args.index("--scenario") + 1] if "--scenario" in args else "demo"
+    _holds_the_roadmap(out, summary, scenario)
     return summary, text
 
 
@@ -172,10 +173,23 @@ def _roadmap_pixels(png: Path) -> list[int]:
     return [int((img == np.array(c, np.uint8)).all(axis=-1).sum()) for c in ROADMAP_COLOURS]
 
 
-def _holds_the_roadmap(out: Path, summary: dict) -> None:
-    """The room gateway's own recording (`--record`), whole, and room.png's roadmap read from it:
-    the one the dispatched path was planned on, in its colour."""
+# Every recorded roadmap's points (vertices and along its segments) at least this far from the
+# furniture, the walls and the chair once it is in (the truth): the robot's half-width, 0.26 m,
+# and some; 0.41 m the least in three runs (the planner keeps the robot's margin and tracking
+# allowance besides).  A roadmap in the wrong frame or units crosses the furniture.
+ROADMAP_CLEAR_M = 0.30
+
+
+def _holds_the_roadmap(out: Path, summary: dict, scenario: str) -> None:
+    """The room gateway's own recording (`--record`), whole; room.png's roadmap read from it (the
+    one the dispatched path was planned on) in its colour; every roadmap recorded in the free
+    space of the room as it truly is."""
+    import numpy as np
+
+    from demo.run import recorded_roadmaps
     from host.room.replay import read
+    from sim_devices.world import scenario as scenarios
+    from sim_devices.world.geometry import wall_clearance
 
     rec = read(str(out / "room.mcap"))
     assert rec.complete and not rec.problem, rec.problem  # ended by SIGTERM: closed, indexed
@@ -184,6 +198,21 @@ def _holds_the_roadmap(out: Path, summary: dict) -> None:
     assert rm["from"] == "room.mcap" and "error" not in rm, rm
     assert rm["when"] == "dispatch" and rm["segments"] > 0, rm
     assert _roadmap_pixels(out / "room.png")[0] > 100, rm
+    sc = scenarios.load(scenario)
+    room = sc.room
+    w, h = room.width, room.height
+    pushed = [o.rect for o in sc.obstacles if o.rect is not None]
+    for _, plan, segs in recorded_roadmaps(out / "room.mcap")[0]:
+        f = np.linspace(0, 1, 11)[:, None, None]
+        pts = (segs[None, :, 0] * (1 - f) + segs[None, :, 1] * f).reshape(-1, 2)
+        rects = [fu.rect for fu in room.furniture]
+        if plan.get("kind") == "update":  # a replan on the way: the chair pushed in, in its map
+            rects += pushed
+        clear = min(
+            min(min(r.distance(x, y) for r in rects), wall_clearance(x, y, 0.0, w, h))
+            for x, y in pts
+        )
+        assert clear >= ROADMAP_CLEAR_M, (plan.get("kind"), plan.get("reason"), clear)
 
 
 def test_a_missing_or_damaged_recording_is_said_not_fatal(tmp_path: Path) -> None:
