@@ -65,12 +65,12 @@ SPEED_WINDOW_S = 1.0  # speeds from the true track over this long (the truth is 
 ROBOT_RADIUS_M = 0.35  # the P3-AT with its bumpers (for the installer's choice of points)
 ARRIVED_M = 0.15  # a trip's end within this of its goal counts as arrived (the truth)
 MPY_HEAP = "280K"  # what the MicroPython robot gateway needs on the 64-bit unix port (README)
+LOG_EVENTS = ("mission", "bed", "plan", "replan", "path", "safety_stop", "nightstand", "arrived",
+              "state", "error")  # fmt: skip
 RECORDING = "room.mcap"  # the room gateway's `--record` file, in the demo's folder
 # room.png: the room gateway's roadmap at the dispatch (light green), and the one it replanned
 # on during a trip if that is another (light violet), BGR
 ROADMAP_COLOURS = ((120, 200, 110), (230, 160, 210))
-LOG_EVENTS = ("mission", "bed", "plan", "replan", "path", "safety_stop", "nightstand", "arrived",
-              "state", "error")  # fmt: skip
 
 
 class DemoError(RuntimeError):
