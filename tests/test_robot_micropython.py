@@ -208,9 +208,9 @@ def test_supervisor_table_holds_the_safety_rules(cpy):
             assert why is None and after != "driving"  # no fix + radio in these setups
     drive = [r for r in cpy["supervisor"] if isinstance(r[0], float)]
     stops = [(r[0], r[3]) for r in drive if r[3] is not None]
-    # The radio cut at 1.5 s (last heard 1.4 s) is a STOP within 0.5 s + one tick; the camera
+    # The radio cut at 1.5 s (last heard 1.4 s) is a STOP within 0.4 s + one tick; the camera
     # gone at 3.0 s (last fix image 2.45 s... taken 0.15 s before) is a STOP once 1 s old.
-    assert stops[0][1] == "radio_silent" and 1.9 <= stops[0][0] <= 1.96
+    assert stops[0][1] == "radio_silent" and 1.8 <= stops[0][0] <= 1.86
     assert stops[1][1] == "fix_stale" and 3.6 <= stops[1][0] <= 3.71
     assert any(r[2] == "driving" and 2.5 <= r[0] < 3.0 for r in drive)  # resumed after the cut
     tail = cpy["supervisor"][-6:]
