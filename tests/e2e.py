@@ -36,7 +36,7 @@ from host.gateway import status
 
 SCENARIO = """\
 # The end-to-end fault tests' night: the person lies in bed; everything else comes from the test.
-# The default room, but for the dresser, moved 0.8 m along the wall (see LEFT_POINT_X).
+# The default room, but for the dresser, moved 0.8 m along the wall.
 name = "e2e"
 seed = 3
 duration_s = 3600
@@ -63,12 +63,6 @@ furniture = [
   { name = "dresser", kind = "other", x = 3.4, y = 3.75, w = 1.0, h = 0.5, height_m = 1.0 },
 ]
 """
-# The left bedside point 0.55 m past the bed's foot end (the demo's survey puts it 0.45 m past):
-# with the planner's 0.40 m margin, a few cm of perception noise or of overshoot put the robot's
-# start inside the margin there (the bed's foot, or the dresser where it stands by default), and
-# no path is found from a start inside the margin: the trip stops and retries every 2 s, for
-# ever (the planner's known limit, as in the chair demo; not a fault of the links or processes).
-LEFT_POINT_X = 2.55
 TRACK_S = 0.05
 STARTUP_S = 60.0  # a gateway up with every device connected (imports, handshakes, first frame)
 
@@ -98,12 +92,6 @@ def install_once(folder: Path) -> Installed:
         from sim_devices.world import scenario as scenarios
 
         room_cfg, _ = demo.install(ctl, scenarios.load(str(scenario)), folder, devices, said.append)
-        text = room_cfg.read_text()
-        text, n = re.subn(
-            r"(\[service_point\.left\]\nx = )[0-9.]+", rf"\g<1>{LEFT_POINT_X:.3f}", text
-        )
-        assert n == 1, "room.toml: no [service_point.left] x to place"
-        room_cfg.write_text(text)
     except Exception as e:
         raise AssertionError(f"installation failed: {e}\n" + "\n".join(said)) from None
     finally:
