@@ -174,16 +174,21 @@ def true_speed(room: Room, dt: float = 0.1) -> float:
     return math.hypot(x1 - x0, y1 - y0) / dt
 
 
+def init_robot(home: Home, tmp_path: Path) -> Path:
+    """`nightstand robot init` on the emulated home's device map: the robot's folder."""
+    devices = tmp_path / "devices.toml"
+    devices.write_text(home.device_map_toml())
+    r = nightstand("robot", "init", str(tmp_path / "robot"), "--devices", str(devices))
+    assert r.returncode == 0, r.stderr
+    return tmp_path / "robot"
+
+
 @pytest.fixture
 def rig(tmp_path):
     home = Home("paper").start()
     robot = room = None
     try:
-        devices = tmp_path / "devices.toml"
-        devices.write_text(home.device_map_toml())
-        r = nightstand("robot", "init", str(tmp_path / "robot"), "--devices", str(devices))
-        assert r.returncode == 0, r.stderr
-        key = read_key(tmp_path / "robot" / "radio.key")
+        key = read_key(init_robot(home, tmp_path) / "radio.key")
         robot = Robot(tmp_path / "robot")
         room = Room(home, key)
         room.run_until(lambda: room.pose is not None, 15, "the first ROBOT_POSE")
@@ -496,11 +501,7 @@ def test_log_level_on_the_command_line_overrides_the_configs(tmp_path):
     either way."""
     home = Home("paper").start()
     try:
-        devices = tmp_path / "devices.toml"
-        devices.write_text(home.device_map_toml())
-        r = nightstand("robot", "init", str(tmp_path / "robot"), "--devices", str(devices))
-        assert r.returncode == 0, r.stderr
-        cfg = tmp_path / "robot" / "robot.toml"
+        cfg = init_robot(home, tmp_path) / "robot.toml"
         text = cfg.read_text()
         assert 'level = "info"' in text
         file_log = tmp_path / "robot" / "state" / "logs" / "robot.log"

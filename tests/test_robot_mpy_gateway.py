@@ -20,7 +20,15 @@ import time
 from pathlib import Path
 
 import pytest
-from test_robot_gateway import GOAL, START, Room, drive_until_moving, nightstand, setpoint
+from test_robot_gateway import (
+    GOAL,
+    START,
+    Room,
+    drive_until_moving,
+    init_robot,
+    nightstand,
+    setpoint,
+)
 
 from host import logs
 from host.robot import mpy_build
@@ -71,11 +79,7 @@ def rig(tmp_path):
     home = Home("paper").start()
     robot = room = None
     try:
-        devices = tmp_path / "devices.toml"
-        devices.write_text(home.device_map_toml())
-        r = nightstand("robot", "init", str(tmp_path / "robot"), "--devices", str(devices))
-        assert r.returncode == 0, r.stderr
-        key = read_key(tmp_path / "robot" / "radio.key")
+        key = read_key(init_robot(home, tmp_path) / "radio.key")
         robot = MpyRobot(tmp_path / "robot")
         room = Room(home, key)
         room.run_until(lambda: room.pose is not None, 20, "the first ROBOT_POSE")

@@ -24,7 +24,7 @@ import signal
 import time
 
 import pytest
-from test_robot_gateway import GOAL, START, Room, nightstand, setpoint
+from test_robot_gateway import GOAL, START, Room, init_robot, setpoint
 from test_robot_mpy_gateway import HEAP, MpyRobot
 
 from host.statedir import read_key
@@ -78,11 +78,8 @@ def _trial(home: Home, key: bytes, folder, rng: random.Random, second_after: flo
 def home_and_key(tmp_path):
     home = Home("paper").start()
     try:
-        devices = tmp_path / "devices.toml"
-        devices.write_text(home.device_map_toml())
-        r = nightstand("robot", "init", str(tmp_path / "robot"), "--devices", str(devices))
-        assert r.returncode == 0, r.stderr
-        yield home, read_key(tmp_path / "robot" / "radio.key"), tmp_path / "robot"
+        folder = init_robot(home, tmp_path)
+        yield home, read_key(folder / "radio.key"), folder
     finally:
         home.stop()
 
