@@ -171,6 +171,42 @@ def climb(free, clear, cell_edge, moves, step_len, cell, out):
     return k, cost
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _heap_pop(keys, vals, size):  # pragma: no cover - compiled
+    """The binary min-heap's root (key, value) and its new size: the last entry is moved to the
+    root and sifted down."""
+    key, val = keys[0], vals[0]
+    size -= 1
+    lk, lv = keys[size], vals[size]
+    i = 0
+    while True:
+        c = 2 * i + 1
+        if c >= size:
+            break
+        if c + 1 < size and keys[c + 1] < keys[c]:
+            c += 1
+        if keys[c] >= lk:
+            break
+        keys[i], vals[i] = keys[c], vals[c]
+        i = c
+    keys[i], vals[i] = lk, lv
+    return key, val, size
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _heap_push(keys, vals, size, key, val):  # pragma: no cover - compiled
+    """(key, val) sifted up into the heap of `size` entries; its new size."""
+    i = size
+    while i > 0:
+        p = (i - 1) >> 1
+        if keys[p] <= key:
+            break
+        keys[i], vals[i] = keys[p], vals[p]
+        i = p
+    keys[i], vals[i] = key, val
+    return size + 1
+
+
 @njit(cache=True, nogil=True)
 def dijkstra(indptr, indices, data, source, targets, tgt_cost, limit, node_xy, goal, dist, pred):
     """Shortest distances from `source` over a CSR graph; pred[v] = the node before v, -9999 for
@@ -198,22 +234,7 @@ def dijkstra(indptr, indices, data, source, targets, tgt_cost, limit, node_xy, g
     dist[source] = 0.0
     heap_f[0], heap_v[0], size = 0.0, source, 1
     while size:
-        f, v = heap_f[0], heap_v[0]
-        size -= 1
-        # Pop: move the last entry to the root and sift it down.
-        lf, lv = heap_f[size], heap_v[size]
-        i = 0
-        while True:
-            c = 2 * i + 1
-            if c >= size:
-                break
-            if c + 1 < size and heap_f[c + 1] < heap_f[c]:
-                c += 1
-            if heap_f[c] >= lf:
-                break
-            heap_f[i], heap_v[i] = heap_f[c], heap_v[c]
-            i = c
-        heap_f[i], heap_v[i] = lf, lv
+        f, v, size = _heap_pop(heap_f, heap_v, size)
         if done[v]:
             continue  # an older, longer entry of a settled node
         d = dist[v]
@@ -231,16 +252,7 @@ def dijkstra(indptr, indices, data, source, targets, tgt_cost, limit, node_xy, g
             dist[u] = nd
             pred[u] = v
             nf = nd + math.hypot(node_xy[u, 0] - gx, node_xy[u, 1] - gy) if u < n_xy else nd
-            # Push and sift up.
-            i = size
-            size += 1
-            while i > 0:
-                p = (i - 1) >> 1
-                if heap_f[p] <= nf:
-                    break
-                heap_f[i], heap_v[i] = heap_f[p], heap_v[p]
-                i = p
-            heap_f[i], heap_v[i] = nf, u
+            size = _heap_push(heap_f, heap_v, size, nf, u)
 
 
 # -- a new map's grid passes ---------------------------------------------------------------------
@@ -783,21 +795,7 @@ def grid_joins(free, w, src, dist, pred, owner):  # pragma: no cover - compiled
         heap_d[size], heap_v[size] = 0.0, c
         size += 1  # all keys 0: already a heap
     while size:
-        d, v = heap_d[0], heap_v[0]
-        size -= 1
-        ld, lv = heap_d[size], heap_v[size]
-        i = 0
-        while True:
-            c = 2 * i + 1
-            if c >= size:
-                break
-            if c + 1 < size and heap_d[c + 1] < heap_d[c]:
-                c += 1
-            if heap_d[c] >= ld:
-                break
-            heap_d[i], heap_v[i] = heap_d[c], heap_v[c]
-            i = c
-        heap_d[i], heap_v[i] = ld, lv
+        d, v, size = _heap_pop(heap_d, heap_v, size)
         if done[v]:
             continue
         done[v] = True
@@ -813,15 +811,7 @@ def grid_joins(free, w, src, dist, pred, owner):  # pragma: no cover - compiled
             dist[u] = nd
             pred[u] = v
             owner[u] = owner[v]
-            i = size
-            size += 1
-            while i > 0:
-                p = (i - 1) >> 1
-                if heap_d[p] <= nd:
-                    break
-                heap_d[i], heap_v[i] = heap_d[p], heap_v[p]
-                i = p
-            heap_d[i], heap_v[i] = nd, u
+            size = _heap_push(heap_d, heap_v, size, nd, u)
     # The cheapest meeting of each pair of crossings: a move between two cells they own (the
     # four forward moves: a move is found from either of its cells).
     best = np.full((m, m), np.inf)
