@@ -4,9 +4,10 @@ against the emulated home's ground truth (`GET /truth`: the base's true wheel sp
 its watchdog, where it is) and what the gateways' status files count.
 
 Two nights, each carrying several faults that do not hide one another:
-- a rough night: 10 % radio loss and 1e-3 byte corruption on every serial link from start to
-  end, the bed board unplugged for 5 s while the person sleeps, replayed and forged radio frames
-  injected at both gateways while the nightstand waits at the bedside.  The mission completes,
+- a rough night: 10 % radio loss per attempt and 10 % of frames lost whatever the retries (a
+  fade), and 1e-3 byte corruption on every serial link from start to end, the bed board
+  unplugged for 5 s while the person sleeps, replayed and forged radio frames injected at both
+  gateways while the nightstand waits at the bedside.  The mission completes,
   nothing false happens (no bed event, no door or tray event, no motion the room did not ask
   for), and every injected frame that reaches a gateway is refused and counted (a few are lost to
   the corrupted serial line on the way, as a real cable would lose them);
