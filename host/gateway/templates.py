@@ -208,6 +208,7 @@ baud = 9600            # the P2OS port's rate (9600 on a P3-AT; 9600..115200)
 max_speed_mps = 0.5    # top speed away from the person (0.05..1.0 m/s)
 max_turn_dps = 60      # top turn rate (5..180 deg/s)
 stop_decel_mps2 = 0.6  # how hard the base brakes on a safety stop (0.05..2.0 m/s^2)
+turn_accel_dps2 = 200  # how fast a turn speeds up (50..300 deg/s^2; a P3-AT's own is 100)
 
 [safety]
 # The base is stopped when no valid frame came from the room for this long (0.1..0.5 s; the

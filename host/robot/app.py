@@ -190,6 +190,7 @@ class RobotApp:
             max_accel=fo["max_accel_mps2"],
             decel=fo["decel_mps2"],
             brake=b["stop_decel_mps2"],
+            w_spinup=math.radians(b["turn_accel_dps2"]),
             lateral_accel=fo["lateral_accel_mps2"],
             lookahead_m=fo["lookahead_m"],
             goal_tol_m=fo["goal_tol_m"],

@@ -22,9 +22,10 @@ that died without CLOSE) ignores a bare SYNC0 - its bytes are a PULSE then - so 
 to waiting for SYNC0 first; a robot already waiting takes CLOSE as an out-of-order SYNC2 and stays
 there.  Each step waits `sync_timeout_s` for its echo, the OPEN waits `open_timeout_s` for the first
 SIP; a timeout starts a new attempt (forever: a gateway keeps trying and says so in its events).
-Right after the SYNC2 reply the session sends OPEN, STOP, ENABLE 1 (and SETA -decel_mm_s2 when
-given): the robot's watchdog resumes the *old* setpoints with the first command after a reconnect,
-so the STOP must come first.  halt() sends STOP at once (the safety supervisor's stops).
+Right after the SYNC2 reply the session sends OPEN, STOP, ENABLE 1 (and SETA -decel_mm_s2 and
+SETRA +turn_accel_deg_s2 when given): the robot's watchdog resumes the *old* setpoints with the
+first command after a reconnect, so the STOP must come first.  halt() sends STOP at once (the
+safety supervisor's stops).
 
 Velocity: set_velocity() clamps to the configured limits and rounds to the protocol's units
 (mm/s, deg/s); VEL / RVEL go out when the rounded value changes.  Keep-alive: when nothing was sent
@@ -248,6 +249,7 @@ class BaseSession:
         confirm_s=2.0,
         enable_motors=True,
         decel_mm_s2=None,
+        turn_accel_deg_s2=None,
     ):
         if max_v_mm_s <= 0 or max_v_mm_s > p2os.MAX_INT_ARG:
             raise BaseError(
@@ -269,7 +271,15 @@ class BaseSession:
             raise BaseError(
                 "bad_argument", "decel_mm_s2 = %s: must be in 50..2000 (or None)" % (decel_mm_s2,)
             )
+        # SETRA +accel after OPEN: how fast the robot speeds up a turn (None: its own setting,
+        # 100 deg/s^2 on a P3-AT; its firmware's top is 300).  Slowing a turn keeps the robot's.
+        if turn_accel_deg_s2 is not None and not 50 <= turn_accel_deg_s2 <= 300:
+            raise BaseError(
+                "bad_argument",
+                "turn_accel_deg_s2 = %s: must be in 50..300 (or None)" % (turn_accel_deg_s2,),
+            )
         self.decel_mm_s2 = decel_mm_s2
+        self.turn_accel_deg_s2 = turn_accel_deg_s2
         self.max_v_mm_s = max_v_mm_s
         self.max_w_deg_s = max_w_deg_s
         self.baud = baud
@@ -477,6 +487,8 @@ class BaseSession:
                 self._send(p2os.enable(1))
             if self.decel_mm_s2 is not None:
                 self._send(p2os.command(p2os.SETA, -int(self.decel_mm_s2)))
+            if self.turn_accel_deg_s2 is not None:
+                self._send(p2os.command(p2os.SETRA, int(self.turn_accel_deg_s2)))
             self._deadline = now + self.open_timeout_s
         self._go(ECHO)
 

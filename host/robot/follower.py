@@ -15,11 +15,13 @@ through it gives the curvature, w = curvature * v.  A target more than `rotate_i
 the heading (the start, a sharp corner) is turned towards on the spot first.  v is the least of
 max_v, the speed that keeps the lateral acceleration under `lateral_accel`, max_w / curvature and
 the speed from which the robot can still stop at the goal at `decel` (never below `creep_v`, so it
-gets there); v and w then change by at most max_accel / max_w_accel per second.  A new path
-that leaves more than REALIGN_RAD (20 deg) off the robot's heading is not swept into at speed (a
-replan round a chair pushed into the way turns away from where the robot was going, and an arc
-from full speed carried it on towards the chair, to within a centimetre): the robot brakes (at
-`brake`, the base's stop deceleration), turns towards the path on the spot, then goes.  Within
+gets there); v and w then change by at most max_accel / max_w_accel per second (a turn speeds up
+at w_spinup, the base's own SETRA: on the spot the nightstand's disc sweeps nothing new).  A new
+path that leaves more than REALIGN_RAD (20 deg; from a standstill START_ALIGN_RAD, 6 deg) off the
+robot's heading is not swept into (a replan round a chair pushed into the way turns away from
+where the robot was going, and an arc from full speed carried it on towards the chair, to within
+a centimetre): the robot brakes (at `brake`, the base's stop deceleration), turns towards the
+path on the spot, then goes.  Within
 `goal_tol_m` of the goal, once the goal is abeam or behind (or within half the tolerance), the
 position is reached; then, if there is a goal heading, the robot turns (TURNING)
 on the spot until within `heading_tol_rad`, and the state is ARRIVED.  An overshoot of the goal
@@ -68,8 +70,11 @@ STOPPED = "stopped"  # stop() or off the path: (0, 0) until a new path
 
 STATES = (IDLE, FOLLOWING, TURNING, ARRIVED, HOLDING, HOLDING_TURN, STOPPED)
 
-# A new path that leaves more than this off the robot's heading is turned to on the spot first.
+# A new path that leaves more than this off the robot's heading is turned to on the spot first;
+# from a standstill, more than START_ALIGN_RAD: an arc from rest swings the nightstand off the
+# path towards the lookahead point, and the turn on the spot speeds up at w_spinup.
 REALIGN_RAD = 0.35
+START_ALIGN_RAD = 0.1
 
 # -- inputs ---------------------------------------------------------------------------------------
 SET_PATH = "set_path"
@@ -163,6 +168,7 @@ class PathFollower:
         min_turn_w=0.1,
         reverse_zone_m=0.15,
         brake=None,
+        w_spinup=None,
     ):
         for name, value in (
             ("max_v", max_v),
@@ -175,6 +181,7 @@ class PathFollower:
             ("heading_tol_rad", heading_tol_rad),
             ("max_pose_age_s", max_pose_age_s),
             ("brake", max_accel if brake is None else brake),
+            ("w_spinup", max_w_accel if w_spinup is None else w_spinup),
         ):
             if not finite(value) or value <= 0:
                 raise FollowerError(
@@ -183,7 +190,8 @@ class PathFollower:
         self.max_v = max_v
         self.max_w = max_w
         self.max_accel = max_accel
-        self.max_w_accel = max_w_accel
+        self.max_w_accel = max_w_accel  # slowing a turn, and the stop profile of _turn
+        self.w_spinup = max_w_accel if w_spinup is None else w_spinup  # speeding one up
         self.decel = decel
         self.lateral_accel = lateral_accel
         self.lookahead_m = lookahead_m
@@ -431,7 +439,9 @@ class PathFollower:
             # Overshot the goal by a little: back up to it instead of turning round.
             v_t = -min(self.max_v, v_stop)
             w_t = _clip(kappa * v_t, self.max_w)
-        elif self._realign and abs(alpha) > REALIGN_RAD:
+        elif self._realign and abs(alpha) > (
+            START_ALIGN_RAD if abs(self._v) < self.creep_v else REALIGN_RAD
+        ):
             # A new path that leaves the way the robot is going: no sweeping arc at speed
             # into it (the old heading is where the obstacle that caused it usually is):
             # brake, turn on the spot, then go.
@@ -451,8 +461,14 @@ class PathFollower:
         # Keep the arc's curvature with the ramped speed (w follows v), except on the spot.
         if v_t != 0.0:
             w_t = _clip(kappa * self._v, self.max_w)
-        self._w = _ramp(self._w, w_t, self.max_w_accel, dt)
+        self._w = self._ramp_w(w_t, dt)
         return (self._v, self._w)
+
+    def _ramp_w(self, target, dt):
+        w = self._w
+        if abs(target) > abs(w) and (w == 0.0 or (w > 0) == (target > 0)):
+            return _ramp(w, target, self.w_spinup, dt)
+        return _ramp(w, target, self.max_w_accel, dt)
 
     def _turn(self, th, dt):
         err = wrap_angle(self._goal_heading - th)
@@ -463,7 +479,7 @@ class PathFollower:
         w_mag = max(self.min_turn_w, min(self.max_w, math.sqrt(self.max_w_accel * abs(err))))
         w_t = w_mag if err > 0 else -w_mag
         self._v = _ramp(self._v, 0.0, self.max_accel, dt)
-        self._w = _ramp(self._w, w_t, self.max_w_accel, dt)
+        self._w = self._ramp_w(w_t, dt)
         return (self._v, self._w)
 
 

@@ -75,6 +75,7 @@ class RobotGateway:
                 max_v_mm_s=int(round(b.max_speed_mps * 1000)),
                 max_w_deg_s=int(round(b.max_turn_dps)), baud=b.baud,
                 decel_mm_s2=int(round(b.stop_decel_mps2 * 1000)),
+                turn_accel_deg_s2=int(round(b.turn_accel_dps2)),
             )  # fmt: skip
             self.base = BaseSerial(dev.pioneer, self.session, baud=b.baud)
             self.base.io.name = dev.pioneer

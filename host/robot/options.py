@@ -24,6 +24,8 @@ OPTIONS = {
         ("max_speed_mps", NUMBER, 0.5, 0.05, 1.0),
         ("max_turn_dps", NUMBER, 60.0, 5.0, 180.0),
         ("stop_decel_mps2", NUMBER, 0.6, 0.05, 2.0),
+        # How fast a turn speeds up (SETRA): a P3-AT's own default is 100, its firmware's top 300.
+        ("turn_accel_dps2", NUMBER, 200.0, 50.0, 300.0),
     ),
     "safety": (
         ("radio_timeout_s", NUMBER, 0.4, 0.1, 0.5),

@@ -77,6 +77,7 @@ def main():
         max_v_mm_s=int(max_v * 1000),
         max_w_deg_s=b["max_turn_dps"],
         decel_mm_s2=int(b["stop_decel_mps2"] * 1000),
+        turn_accel_deg_s2=int(b["turn_accel_dps2"]),
     )
     fusion = PoseFusion()
     follower = PathFollower(max_v=max_v, max_w=math.radians(b["max_turn_dps"]))
