@@ -54,6 +54,7 @@ SPEC: dict[str, str] = {
     "3 cm by default": "[planning] tracking_allowance_m's default (host/gateway/settings.py)",
     "the 3 cm tracking allowance": "[planning] tracking_allowance_m's default",
     "the 3° that counts as moving": "demo/run.py's turn threshold for the base moving",
+    "more than 6° off the heading": "the follower's START_ALIGN_RAD (host/robot/follower.py)",
     "6 % of the load": "the onset detector's edge branch: load-drop threshold (host/pose/onset.py)",
     "6 % of the bed's load": "the onset detector's edge branch: its load-drop threshold",
     "at most 0.6 s": "the onset's wait for a clear lean (host/pose/tracker.py)",

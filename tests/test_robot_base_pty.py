@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from host.robot.base import HANDSHAKE, Connected, HandshakeTimeout, Lost, Odometry
+from host.robot.base import HANDSHAKE, BaseSession, Connected, HandshakeTimeout, Lost, Odometry
 from host.robot.serial_io import BaseSerial
 from sim_devices.faults import LinkFaults
 from sim_devices.pioneer import PioneerEmulator
@@ -45,10 +45,10 @@ def named(events, cls):
 def robot(tmp_path):
     started = []
 
-    def make(**kw):
+    def make(session=None, **kw):
         kw.setdefault("params", EXACT)
         emu = PioneerEmulator(str(tmp_path / f"pioneer{len(started)}"), **kw).start()
-        link = BaseSerial(emu.path)
+        link = BaseSerial(emu.path, session)
         started.append((emu, link))
         pump(link, 3.0, lambda ev: link.session.ready)
         return emu, link
@@ -73,6 +73,27 @@ def test_handshake_opens_and_enables_the_motors(robot):
     assert odo is not None and odo.motors_enabled
     assert (odo.x_mm, odo.y_mm, odo.theta) == (0, 0, 0.0)
     assert 10.0 < odo.battery_v < 14.0
+
+
+def test_the_gateways_brake_and_turn_rates_are_set_on_every_connect(robot):
+    """robot.toml's stop_decel_mps2 and turn_accel_dps2 go out as SETA -mm/s^2 and SETRA
+    +deg/s^2 after ENABLE; the base then brakes and speeds up its turns at them, and keeps its
+    own rate for slowing a turn (the follower's stop profile is below it)."""
+    emu, link = robot(session=BaseSession(decel_mm_s2=600, turn_accel_deg_s2=200))
+    pump(link, 0.3)
+    cmds = [(c[1], c[2].get("arg")) for c in emu.commands()]
+    after = cmds[[n for n, _ in cmds].index("ENABLE") + 1 :]
+    assert after[:2] == [("SETA", -600), ("SETRA", 200)], cmds
+    p = emu.base.params
+    assert p.decel == pytest.approx(0.6) and p.accel == pytest.approx(0.3)
+    assert p.rot_accel == pytest.approx(math.radians(200))
+    assert p.rot_decel == pytest.approx(math.radians(100))
+
+
+def test_a_turn_rate_beyond_the_p3ats_top_is_refused():
+    for bad in (49, 301):
+        with pytest.raises(ValueError, match=f"turn_accel_deg_s2 = {bad}: must be in 50..300"):
+            BaseSession(turn_accel_deg_s2=bad)
 
 
 def test_commanded_velocity_drives_the_odometry_past_the_watchdog(robot):
