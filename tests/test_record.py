@@ -29,6 +29,7 @@ from host.room.app import Log, PlanResult, SendPath
 from host.room.replay import read
 from host.room.schemas import SCHEMAS, TOPICS
 from host.room.tap_thread import ThreadedTap
+from host.room.taps import RoomTap, Taps
 
 QUIET = 'name = "quiet"\nseed = 3\nduration_s = 900\n[[person.timeline]]\nat = 0\ndo = "lie"\n'
 
@@ -277,3 +278,48 @@ def test_the_tap_thread_drops_frames_not_decisions() -> None:
     assert kinds.count("decision") == 11 and kinds.count("frame") == 2
     assert tap.frames_dropped == 8 and tap.failed is None
     assert [s for s, _ in seen] == sorted(s for s, _ in seen)  # the loop's order
+
+
+def test_a_tap_that_raises_is_dropped_and_closed_and_the_others_go_on(caplog) -> None:
+    """A recorder whose loop-side call raises still finishes its file (the MCAP index), and the
+    taps after it still hear everything."""
+    import logging
+
+    handled: list[str] = []
+
+    class Broken(ThreadedTap):
+        name = "broken"
+        finished = False
+
+        def plan(self, result, now) -> None:  # noqa: ANN001
+            raise RuntimeError("a bug in the watcher")
+
+        def decision(self, log, now) -> None:  # noqa: ANN001
+            self.put("decision", (log,))
+
+        def handle(self, seq: int, kind: str, args: tuple) -> None:
+            handled.append(kind)
+
+        def finish(self) -> None:
+            Broken.finished = True
+
+    class Seen(RoomTap):
+        name = "seen"
+        calls: list[str] = []
+
+        def plan(self, result, now) -> None:  # noqa: ANN001
+            self.calls.append("plan")
+
+    log = logging.getLogger("test.taps")
+    broken, seen = Broken(log), Seen()
+    broken.start_thread()
+    taps = Taps([broken, seen], log, lambda: 0.0)
+    taps.call("decision", "before", 0.0)
+    with caplog.at_level(logging.ERROR, "test.taps"):
+        taps.call("plan", None, 1.0)
+    assert Broken.finished and handled == ["decision"]  # closed: what it had was handled
+    assert taps.taps == [seen] and seen.calls == ["plan"]
+    assert [r.getMessage() for r in caplog.records] == ["tap_dropped"]
+    taps.call("plan", None, 2.0)
+    taps.close()
+    assert seen.calls == ["plan", "plan"]

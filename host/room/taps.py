@@ -4,7 +4,7 @@ bridge, the Foxglove server.
 Each is a `RoomTap`, built from its own config section (host/room/extras.py) and told, on the
 reactor's loop, what the gateway saw and decided.  A tap's methods must return at once: a tap
 with slow work (a socket, a file, a JPEG) hands it to a thread of its own.  A tap that raises is
-logged and dropped: watching must never stop the gateway.
+logged, closed and dropped: watching must never stop the gateway.
 
 Two views of the same run:
 - the gateway's view: `frame`, `perceived`, `bed_sample`, `radio`, `plan`, `decision`, `status`;
@@ -95,14 +95,18 @@ class Taps:
                 self.taps.remove(tap)
                 logs.event(self.log, "tap_dropped", level=logging.ERROR,
                            reason=f"{tap.name}.{method} raised {e!r}", tap=tap.name)  # fmt: skip
+                self._close(tap)  # a recorder still writes its index: what it has reads back
 
     def close(self) -> None:
         for tap in self.taps:
-            try:
-                tap.close()
-            except Exception as e:
-                logs.event(self.log, "tap_close_failed", level=logging.ERROR, reason=repr(e),
-                           tap=tap.name)  # fmt: skip
+            self._close(tap)
+
+    def _close(self, tap: RoomTap) -> None:
+        try:
+            tap.close()
+        except Exception as e:
+            logs.event(self.log, "tap_close_failed", level=logging.ERROR, reason=repr(e),
+                       tap=tap.name)  # fmt: skip
 
 
 class TappedCore:
