@@ -9,6 +9,7 @@ where the robot is, and what the Pioneer was last told (its setpoint, its watchd
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -47,13 +48,13 @@ def nightstand(*args: str, **kw) -> subprocess.CompletedProcess:
 class Robot:
     """The gateway process and its JSON log."""
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, *args: str) -> None:
         self.folder = folder
         self.log_path = folder / "stderr.log"
         self._log = open(self.log_path, "w")
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "host.cli", "robot", "run", "--config",
-             str(folder / "robot.toml")],
+             str(folder / "robot.toml"), *args],
             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=self._log,
         )  # fmt: skip
 
@@ -189,7 +190,7 @@ def rig(tmp_path):
     robot = room = None
     try:
         key = read_key(init_robot(home, tmp_path) / "radio.key")
-        robot = Robot(tmp_path / "robot")
+        robot = Robot(tmp_path / "robot", "--log-level", "debug")  # base_command lines too
         room = Room(home, key)
         room.run_until(lambda: room.pose is not None, 15, "the first ROBOT_POSE")
         yield home, robot, room
@@ -230,6 +231,11 @@ def test_drives_a_path_to_its_end_by_truth(rig, held):
         f"{lat[len(lat) // 2] * 1000:.0f} ms, max {lat[-1] * 1000:.0f} ms, n={len(lat)}"
     )
     assert robot.events("arrived")[-1]["path_id"] == pid
+    # --log-level debug: every change of what the base was told, the follower's state with it
+    told = [(e["v_mm_s"], e["w_deg_s"], e["follower"]) for e in robot.events("base_command")]
+    assert len(told) > 20 and all(a[:2] != b[:2] for a, b in itertools.pairwise(told)), told[:5]
+    assert told[0][2] == "following" and told[-1] == (0, 0, "arrived"), (told[:3], told[-3:])
+    assert max(v for v, _, _ in told) >= 300  # the 2.1 m trip's top speed, in mm/s
     # the status file says it
     room.run_until(lambda: robot.status()["sections"]["robot"]["follower"].startswith("arrived"), 3,
                    "status: arrived")  # fmt: skip

@@ -18,6 +18,7 @@ The same RobotApp and endpoint run under MicroPython in host/robot/mpy_main.py.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import time
 from typing import Any
@@ -90,6 +91,7 @@ class RobotGateway:
             self.svc.lock.release()
             raise
         self._peer_logged = False
+        self._told = (0, 0)  # the last (mm/s, deg/s) a debug line said the base was told
         self.core_timer = r.add_timer(self._on_core, NOW, name="robot core")
         r.add_timer(self._on_status, NOW, name="robot status")
         self._apply(self.clock())
@@ -104,6 +106,8 @@ class RobotGateway:
             s.stop()
         else:
             s.set_velocity(v, w)
+        if self.log.isEnabledFor(logging.DEBUG):
+            self._log_command(v, w)
         self.base.write(s.poll(now))
         for op in app.take_radio():
             if isinstance(op, Send):
@@ -116,6 +120,16 @@ class RobotGateway:
             logs.event(self.log, ev.name, reason=ev.reason, level=level, **ev.fields)
         nxt = app.next_deadline()
         self.reactor.update_timer(self.core_timer, NEVER if nxt is None else max(nxt, now))
+
+    def _log_command(self, v: float, w: float) -> None:
+        """--log-level debug: every change of what the base is told, with the follower's state
+        (what a researcher tuning the follower reads next to the room's track)."""
+        told = (round(v * 1000), round(math.degrees(w)))
+        if told != self._told:
+            self._told = told
+            f = self.app.follower
+            logs.event(self.log, "base_command", level=logging.DEBUG, reason=f.reason or f.state,
+                       v_mm_s=told[0], w_deg_s=told[1], follower=f.state)  # fmt: skip
 
     # -- events in --------------------------------------------------------------------------------
     def _on_radio(self, events: list) -> None:
