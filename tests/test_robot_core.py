@@ -153,6 +153,33 @@ def test_follower_turns_on_the_spot_towards_a_target_behind():
     assert v == 0.0 and w > 0
 
 
+def test_from_a_standstill_a_path_off_the_heading_is_faced_on_the_spot_first():
+    """More than START_ALIGN_RAD off: turn on the spot (speeding up at w_spinup, slowing at
+    max_w_accel), then drive; within it: drive at once, steering on the way."""
+    off = math.radians(15)
+    f = PathFollower(max_w=1.0, max_w_accel=1.5, w_spinup=3.5)
+    f.set_path([(0, 0), (3 * math.cos(off), 3 * math.sin(off))])
+    th, ws, t = 0.0, [0.0], 0.0
+    while True:
+        v, w = fresh(f, t, (0.0, 0.0, th))
+        if v > 0:
+            break
+        assert w > 0 and t < 3.0
+        ws.append(w)
+        th += w * 0.05
+        t += 0.05
+    steps = [b - a for a, b in zip(ws, ws[1:], strict=False)]
+    assert ws[1] == pytest.approx(3.5 * 0.1)  # the first update (dt 0.1) at w_spinup, not 1.5
+    assert all(d <= 3.5 * 0.1 + 1e-9 for d in steps)  # the first update's dt is 0.1
+    assert all(d >= -1.5 * 0.05 - 1e-9 for d in steps)  # slowing: at max_w_accel
+    assert abs(off - th) <= F.START_ALIGN_RAD + 0.02
+    g = PathFollower()
+    near = math.radians(3)
+    g.set_path([(0, 0), (3 * math.cos(near), 3 * math.sin(near))])
+    v, w = fresh(g, 0.0, (0.0, 0.0, 0.0))
+    assert v > 0 and w > 0
+
+
 def test_follower_ramps_within_the_acceleration_limits():
     f = PathFollower(max_accel=0.2)
     f.set_path([(0, 0), (3, 0)])
