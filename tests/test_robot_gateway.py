@@ -322,8 +322,10 @@ def test_a_stale_pose_fix_stops_the_base_and_the_trip_resumes(rig, held):
     # the last fix was sent up to a period before the fixes stopped; then a control step
     held("robot gateway: pose fixes lost -> base told to stop", told, "<=", 1.0 + 0.2, "s")
     assert told >= 1.0 - FIX_PERIOD_S - 0.05, "stopped before the fix was stale"
-    stops = robot.events("safety_stop")
-    assert stops and stops[-1]["reason"] == "fix_stale", stops[-3:]
+    # the gateway writes the base first and its log line after: wait for the line (bounded)
+    room.run_until(lambda: any(e["reason"] == "fix_stale" for e in robot.events("safety_stop")),
+                   1.0, "the fix_stale stop in the robot's log")  # fmt: skip
+    assert robot.events("safety_stop")[-1]["reason"] == "fix_stale", robot.events("safety_stop")
     assert not room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED
     room.fixing = True
     room.run_until(lambda: room.flags(pid) & M.ROBOT_POSE_FLAG_ARRIVED, 25, "arrival after")
