@@ -280,11 +280,19 @@ def test_the_tap_thread_drops_frames_not_decisions() -> None:
     assert [s for s, _ in seen] == sorted(s for s, _ in seen)  # the loop's order
 
 
-def test_a_tap_that_raises_is_dropped_and_closed_and_the_others_go_on(caplog) -> None:
-    """A recorder whose loop-side call raises still finishes its file (the MCAP index), and the
-    taps after it still hear everything."""
+def test_a_tap_that_raises_is_dropped_and_closed_off_the_loop_and_the_others_go_on(
+    caplog, tmp_path: Path
+) -> None:
+    """A tap whose loop-side call raises is dropped and closed on a thread of its own (a threaded
+    tap's close waits for its thread: the loop must not), the taps after it still hear
+    everything, and the gateway's shutdown waits for that close.  A real recorder so dropped
+    still writes its MCAP index: the file reads back complete."""
     import logging
+    from types import SimpleNamespace
 
+    from host.room.record import RecordSettings, RecordTap
+
+    release = threading.Event()
     handled: list[str] = []
 
     class Broken(ThreadedTap):
@@ -301,6 +309,7 @@ def test_a_tap_that_raises_is_dropped_and_closed_and_the_others_go_on(caplog) ->
             handled.append(kind)
 
         def finish(self) -> None:
+            release.wait(5)  # a slow close: a disk, a server's shutdown
             Broken.finished = True
 
     class Seen(RoomTap):
@@ -311,15 +320,28 @@ def test_a_tap_that_raises_is_dropped_and_closed_and_the_others_go_on(caplog) ->
             self.calls.append("plan")
 
     log = logging.getLogger("test.taps")
+    rec_path = tmp_path / "dropped.mcap"
+    recorder = RecordTap(RecordSettings(str(rec_path)), log)  # start() not called: no gateway
     broken, seen = Broken(log), Seen()
     broken.start_thread()
-    taps = Taps([broken, seen], log, lambda: 0.0)
+    recorder.start_thread()
+    taps = Taps([broken, recorder, seen], log, lambda: 0.0)
     taps.call("decision", "before", 0.0)
+    goal = SimpleNamespace(kind="goal", changed=True, slot="bedside left")
+    t0 = time.monotonic()
     with caplog.at_level(logging.ERROR, "test.taps"):
-        taps.call("plan", None, 1.0)
-    assert Broken.finished and handled == ["decision"]  # closed: what it had was handled
+        taps.call("plan", goal, 1.0)  # Broken raises; the recorder asks its gateway: None
+    assert time.monotonic() - t0 < 0.5, "the loop waited for a dropped tap's close"
     assert taps.taps == [seen] and seen.calls == ["plan"]
-    assert [r.getMessage() for r in caplog.records] == ["tap_dropped"]
-    taps.call("plan", None, 2.0)
+    dropped = [r.getMessage() for r in caplog.records if r.getMessage() == "tap_dropped"]
+    assert len(dropped) == 2  # (the recorder's thread also failed on the decision: no view)
+    assert not Broken.finished
+    taps.call("plan", goal, 2.0)
+    release.set()
     taps.close()
+    assert Broken.finished and handled == ["decision"]  # closed: what it had was handled
     assert seen.calls == ["plan", "plan"]
+    from mcap.reader import make_reader
+
+    with open(rec_path, "rb") as f:  # the summary and index: a file Foxglove opens at once
+        assert make_reader(f).get_summary() is not None

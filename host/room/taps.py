@@ -19,6 +19,7 @@ A tap may ask the gateway for something (call the nightstand, send it home) thro
 from __future__ import annotations
 
 import logging
+import threading
 from typing import Any
 
 import numpy as np
@@ -79,6 +80,7 @@ class Taps:
         self.taps = list(taps)
         self.log = log
         self.clock = clock
+        self._closers: list[threading.Thread] = []  # dropped taps closing off the loop
 
     def __bool__(self) -> bool:
         return bool(self.taps)
@@ -95,11 +97,19 @@ class Taps:
                 self.taps.remove(tap)
                 logs.event(self.log, "tap_dropped", level=logging.ERROR,
                            reason=f"{tap.name}.{method} raised {e!r}", tap=tap.name)  # fmt: skip
-                self._close(tap)  # a recorder still writes its index: what it has reads back
+                # Closed, so that a recorder still writes its index (what it has reads back),
+                # but off the loop: a threaded tap's close waits for its thread for seconds.
+                closer = threading.Thread(target=self._close, args=(tap,), daemon=True,
+                                          name=f"close-{tap.name}")  # fmt: skip
+                closer.start()
+                self._closers.append(closer)
 
-    def close(self) -> None:
+    def close(self, timeout: float = 5.0) -> None:
+        """At the gateway's shutdown: every tap, and the dropped ones still closing."""
         for tap in self.taps:
             self._close(tap)
+        for closer in self._closers:
+            closer.join(timeout)
 
     def _close(self, tap: RoomTap) -> None:
         try:
