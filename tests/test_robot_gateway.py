@@ -235,7 +235,9 @@ def test_drives_a_path_to_its_end_by_truth(rig, held):
     told = [(e["v_mm_s"], e["w_deg_s"], e["follower"]) for e in robot.events("base_command")]
     assert len(told) > 20 and all(a[:2] != b[:2] for a, b in itertools.pairwise(told)), told[:5]
     assert told[0][2] == "following" and told[-1] == (0, 0, "arrived"), (told[:3], told[-3:])
-    assert max(v for v, _, _ in told) >= 300  # the 2.1 m trip's top speed, in mm/s
+    # in the base's units: the 2.1 m trip's top speed (mm/s) and turn rate (deg/s, max_turn_dps)
+    assert 290 <= max(v for v, _, _ in told) <= 500, told
+    assert 5 <= max(abs(w) for _, w, _ in told) <= 60, told
     # the status file says it
     room.run_until(lambda: robot.status()["sections"]["robot"]["follower"].startswith("arrived"), 3,
                    "status: arrived")  # fmt: skip

@@ -18,7 +18,6 @@ The same RobotApp and endpoint run under MicroPython in host/robot/mpy_main.py.
 from __future__ import annotations
 
 import logging
-import math
 import os
 import time
 from typing import Any
@@ -124,7 +123,7 @@ class RobotGateway:
     def _log_command(self, v: float, w: float) -> None:
         """--log-level debug: every change of what the base is told, with the follower's state
         (what a researcher tuning the follower reads next to the room's track)."""
-        told = (round(v * 1000), round(math.degrees(w)))
+        told = (int(v), int(w))  # app.velocity is the base's own units already
         if told != self._told:
             self._told = told
             f = self.app.follower
