@@ -851,7 +851,12 @@ def main(argv: list[str] | None = None) -> int:
         children.end()
     if night is not None and night.truth:
         summary = summarise(night)
-        summary["roadmap"] = draw(night, out / "room.png", out / RECORDING)
+        try:
+            summary["roadmap"] = draw(night, out / "room.png", out / RECORDING)
+        except Exception as e:  # the picture failing must not lose the run's figures
+            summary["roadmap"] = {"error": f"room.png not drawn: {e!r}"}
+            say(f"make demo: room.png not drawn ({e!r}); summary.json is written all the same")
+            rc = rc or 2
         (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=1) + "\n")
         say("== summary (out/demo/summary.json)")
         for k, v in summary.items():

@@ -84,6 +84,15 @@ def test_the_gateways_brake_and_turn_rates_are_set_on_every_connect(robot):
     cmds = [(c[1], c[2].get("arg")) for c in emu.commands()]
     after = cmds[[n for n, _ in cmds].index("ENABLE") + 1 :]
     assert after[:2] == [("SETA", -600), ("SETRA", 200)], cmds
+    emu.disconnect(0.6)  # the cable out and back: a new handshake sends them again
+    pump(link, 4.0, lambda ev: named(ev, Connected))
+    pump(link, 0.3)
+    cmds = [(c[1], c[2].get("arg")) for c in emu.commands()]
+    enables = [i for i, (n, _) in enumerate(cmds) if n == "ENABLE"]
+    assert len(enables) >= 2 and cmds[enables[-1] + 1 : enables[-1] + 3] == [
+        ("SETA", -600),
+        ("SETRA", 200),
+    ], cmds
     p = emu.base.params
     assert p.decel == pytest.approx(0.6) and p.accel == pytest.approx(0.3)
     assert p.rot_accel == pytest.approx(math.radians(200))
@@ -94,6 +103,8 @@ def test_a_turn_rate_beyond_the_p3ats_top_is_refused():
     for bad in (49, 301):
         with pytest.raises(ValueError, match=f"turn_accel_deg_s2 = {bad}: must be in 50..300"):
             BaseSession(turn_accel_deg_s2=bad)
+    with pytest.raises(ValueError, match="turn_accel_deg_s2 must be a finite number, not '200'"):
+        BaseSession(turn_accel_deg_s2="200")
 
 
 def test_commanded_velocity_drives_the_odometry_past_the_watchdog(robot):

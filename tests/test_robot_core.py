@@ -171,7 +171,11 @@ def test_from_a_standstill_a_path_off_the_heading_is_faced_on_the_spot_first():
     steps = [b - a for a, b in zip(ws, ws[1:], strict=False)]
     assert ws[1] == pytest.approx(3.5 * 0.1)  # the first update (dt 0.1) at w_spinup, not 1.5
     assert all(d <= 3.5 * 0.1 + 1e-9 for d in steps)  # the first update's dt is 0.1
-    assert all(d >= -1.5 * 0.05 - 1e-9 for d in steps)  # slowing: at max_w_accel
+    # slowing a turn (and reversing one) at max_w_accel, speeding one up at w_spinup
+    for w0, target, want in ((1.0, 0.0, 0.85), (0.2, 1.0, 0.55), (0.5, -1.0, 0.35),
+                             (-0.2, -1.0, -0.55), (0.0, 0.1, 0.1)):  # fmt: skip
+        f._w = w0
+        assert f._ramp_w(target, 0.1) == pytest.approx(want), (w0, target)
     assert abs(off - th) <= F.START_ALIGN_RAD + 0.02
     g = PathFollower()
     near = math.radians(3)

@@ -300,8 +300,8 @@ def test_radio_cut_stops_the_base_and_the_trip_resumes(rig, held):
             still = time.monotonic() - cut
             break
         last = now
-    print(f"radio cut at {v0:.2f} m/s: base told to stop after {told:.3f} s (limit 0.5 s + "
-          f"one control step), at standstill (truth) after {still} s")  # fmt: skip
+    print(f"radio cut at {v0:.2f} m/s: base told to stop after {told:.3f} s (radio_timeout_s "
+          f"0.4 s + one control step), at standstill (truth) after {still} s")  # fmt: skip
     held("robot gateway: radio cut -> base told to stop", told, "<=", 0.6, "s")
     assert still is not None
     held("robot gateway: radio cut -> standstill (truth)", still, "<=", 0.6 + v0 / 0.6 + 0.3, "s")

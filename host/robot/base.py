@@ -267,13 +267,16 @@ class BaseSession:
         # SETA -decel after OPEN: how hard the robot brakes on STOP / a zero setpoint (None:
         # the robot's own setting).  The follower ramps its own commands, so this bounds only
         # the stops the host did not ramp: the safety stops.
-        if decel_mm_s2 is not None and not 50 <= decel_mm_s2 <= 2000:
+        if decel_mm_s2 is not None and not 50 <= _number("decel_mm_s2", decel_mm_s2) <= 2000:
             raise BaseError(
                 "bad_argument", "decel_mm_s2 = %s: must be in 50..2000 (or None)" % (decel_mm_s2,)
             )
         # SETRA +accel after OPEN: how fast the robot speeds up a turn (None: its own setting,
         # 100 deg/s^2 on a P3-AT; its firmware's top is 300).  Slowing a turn keeps the robot's.
-        if turn_accel_deg_s2 is not None and not 50 <= turn_accel_deg_s2 <= 300:
+        if (
+            turn_accel_deg_s2 is not None
+            and not 50 <= _number("turn_accel_deg_s2", turn_accel_deg_s2) <= 300
+        ):
             raise BaseError(
                 "bad_argument",
                 "turn_accel_deg_s2 = %s: must be in 50..300 (or None)" % (turn_accel_deg_s2,),
