@@ -19,6 +19,7 @@ import os
 import secrets
 import stat
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -45,8 +46,10 @@ def fsync_dir(folder: Path) -> None:
 def atomic_write(path: str | os.PathLike, data: bytes, mode: int = 0o644) -> None:
     """Replace `path` by `data` all at once (temporary file, fsync, rename, fsync the folder)."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, mode)
+    # a name of its own per write: two writers of one file (a worker's and the shutdown's)
+    # never share a temporary file
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    tmp = Path(name)
     try:
         os.fchmod(fd, mode)  # the umask does not get a say over a key's mode
         view = memoryview(data)

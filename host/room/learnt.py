@@ -108,7 +108,10 @@ def load(state: StateDir, ident: str, shape: tuple[int, ...]) -> Learnt | None:
         raise BackgroundRefused(f"{path}: its picture is not base64 ({e})") from None
     if hashlib.sha256(data).hexdigest() != doc.get("png_sha256"):
         raise BackgroundRefused(f"{path}: its picture does not match its checksum (damaged)")
-    small = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    try:
+        small = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    except cv2.error as e:
+        raise BackgroundRefused(f"{path}: its picture does not decode ({e.msg})") from None
     if small is None or small.shape != tuple(shape):
         got = None if small is None else small.shape
         raise BackgroundRefused(f"{path}: its picture does not decode to {list(shape)} ({got})")
