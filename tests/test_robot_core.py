@@ -184,6 +184,26 @@ def test_from_a_standstill_a_path_off_the_heading_is_faced_on_the_spot_first():
     assert v > 0 and w > 0
 
 
+def test_a_short_path_to_a_goal_behind_abeam_is_backed_into_not_circled():
+    """A goal within reverse_zone_m behind abeam: the backing arc is one the turn rate can
+    follow (it used to clip w and not v, and circled the goal for ever at 120-135 degrees)."""
+    for deg in (95, 120, 135, 160, 180):
+        a = math.radians(deg)
+        f = PathFollower(max_v=0.3, max_w=1.0)
+        f.set_path([(0, 0), (0.1 * math.cos(a), 0.1 * math.sin(a))])
+        x = y = th = t = 0.0
+        while f.state != F.ARRIVED:
+            assert t < 5.0, (deg, f.state, x, y)
+            v, w = fresh(f, t, (x, y, th))
+            x, y, th, t = (
+                x + v * math.cos(th) * 0.05,
+                y + v * math.sin(th) * 0.05,
+                th + w * 0.05,
+                t + 0.05,
+            )
+        assert math.hypot(x - 0.1 * math.cos(a), y - 0.1 * math.sin(a)) < f.goal_tol_m
+
+
 def test_follower_ramps_within_the_acceleration_limits():
     f = PathFollower(max_accel=0.2)
     f.set_path([(0, 0), (3, 0)])

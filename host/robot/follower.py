@@ -438,6 +438,8 @@ class PathFollower:
         if rx < 0 and d_goal < self.reverse_zone_m:
             # Overshot the goal by a little: back up to it instead of turning round.
             v_t = -min(self.max_v, v_stop)
+            if abs(kappa) > 1e-9:  # an arc the turn rate can follow, or it circles the goal
+                v_t = max(v_t, -self.max_w / abs(kappa))
             w_t = _clip(kappa * v_t, self.max_w)
         elif self._realign and abs(alpha) > (
             START_ALIGN_RAD if abs(self._v) < self.creep_v else REALIGN_RAD
