@@ -237,7 +237,7 @@ def test_drives_a_path_to_its_end_by_truth(rig, held):
     assert told[0][2] == "following" and told[-1] == (0, 0, "arrived"), (told[:3], told[-3:])
     # in the base's units: the 2.1 m trip's top speed (mm/s) and turn rate (deg/s, max_turn_dps)
     assert 290 <= max(v for v, _, _ in told) <= 500, told
-    assert 5 <= max(abs(w) for _, w, _ in told) <= 60, told
+    assert max(abs(w) for _, w, _ in told) <= 60, told  # a straight trip: steering only
     # the status file says it
     room.run_until(lambda: robot.status()["sections"]["robot"]["follower"].startswith("arrived"), 3,
                    "status: arrived")  # fmt: skip
