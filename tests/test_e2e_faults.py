@@ -232,10 +232,21 @@ def test_a_rough_night_succeeds_with_nothing_false(night: Night, held) -> None:
     last = frames[-FORGED * 3 :]
     forged = {"robot": night.replay(last, "xbee_room", True, forge=True),
               "room": night.replay(last, "xbee_robot", False, forge=True)}  # fmt: skip
-    time.sleep(1.2)
-    for side in ("room", "robot"):
+
+    def refused(side: str) -> dict:
         after = night.status(side)["sections"]["radio"]
-        d = {k: after[k] - before[side][k] for k in ("replayed", "forged", "accepted")}
+        return {k: after[k] - before[side][k] for k in ("replayed", "forged", "accepted")}
+
+    # The injected frames queue on the radios' serial links and the status files are written
+    # every 0.5-1 s: wait (bounded) until the counters stop moving, not a fixed time.
+    seen, quiet_since, end = None, time.monotonic(), time.monotonic() + 8.0
+    while time.monotonic() < end and time.monotonic() - quiet_since < 2.0:
+        time.sleep(0.25)
+        now = {side: refused(side) for side in ("room", "robot")}
+        if now != seen:
+            seen, quiet_since = now, time.monotonic()
+    for side in ("room", "robot"):
+        d = refused(side)
         print(
             f"at the {side} gateway: {sent[side]} replayed and {forged[side]} forged frames "
             f"heard by its radio; counted replayed {d['replayed']}, forged {d['forged']}"
